@@ -1,0 +1,148 @@
+"""The height-profile observer against constructed samples with known moments."""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from studies.fields import ProfileObserver, slab_volumes, sphere_volume_below
+
+M, R = 9.048e-4, 0.006
+AREA = 0.08 * 0.08
+
+
+def make_sample(t, x, v, phase=0.0, dissipation=None, edges=None):
+    n = len(x)
+    return SimpleNamespace(t=t, phase=phase, x=np.asarray(x, float), v=np.asarray(v, float),
+                           m=np.full(n, M), r=np.full(n, R), dissipation=dissipation,
+                           dissipation_edges=edges)
+
+
+def test_slab_volumes_sum_to_sphere_and_split_symmetrically():
+    # a sphere centred on a bin edge puts exactly half its volume on each side (symmetry)
+    edges = np.array([0.0, 0.01, 0.02, 0.03])
+    vol = slab_volumes(edges, np.array([0.01]), np.array([R]))[0]
+    full = 4 / 3 * np.pi * R ** 3
+    assert vol.sum() == pytest.approx(full, rel=1e-13)
+    assert vol[0] == pytest.approx(vol[1], rel=1e-13)
+    assert sphere_volume_below(1.0, 0.0, R) == pytest.approx(full, rel=1e-14)
+
+
+def test_phase_mean_T_equals_Ek_without_mean_motion():
+    # velocities in +/- pairs in every (height, phase) bin: every bin mean is exactly zero, so
+    # removing it changes nothing: T = T_time = Ek to round-off
+    rng = np.random.default_rng(1)
+    edges = np.linspace(0, 0.12, 7)
+    obs = ProfileObserver(edges, AREA, n_phase=4, block_samples=2)
+    for s in range(16):
+        z = np.repeat(rng.uniform(0.005, 0.115, 50), 2)
+        x = np.column_stack([rng.uniform(0, 0.08, 100), rng.uniform(0, 0.08, 100), z])
+        half = rng.normal(0, 0.3, (50, 3))
+        v = np.empty((100, 3))
+        v[0::2], v[1::2] = half, -half
+        obs.observe(make_sample(0.01 * s, x, v, phase=(s % 4 + 0.5) / 4))
+    df = obs.table()
+    np.testing.assert_allclose(df["T"], df["Ek"], rtol=1e-12)
+    np.testing.assert_allclose(df["T_time"], df["Ek"], rtol=1e-12)
+
+
+def test_rigid_bed_moving_with_floor_has_zero_T():
+    # every particle moves with the floor velocity V(phase): the phase-bin mean is that
+    # velocity, so T and T_local vanish (round-off), while Ek = m <V^2> / 3 and T_time > 0
+    rng = np.random.default_rng(2)
+    A, w = 0.001, 2 * np.pi * 10
+    edges = np.linspace(0, 0.3, 11)
+    obs = ProfileObserver(edges, AREA, n_phase=10, block_samples=5)
+    n_samp = 200
+    # a rigid bed: fixed x, y; heights kept 5 mm from the bin edges so that the floor's
+    # displacement s(t) (1 mm) never moves a centre across an edge: every phase sees the same
+    # counts per bin, and Ek is then exactly the phase average of m V^2 / 3
+    z0 = rng.uniform(0.005, 0.025, 300) + 0.03 * rng.integers(0, 10, 300)
+    xy = rng.uniform(0, 0.08, (300, 2))
+    for s in range(n_samp):
+        phase = (s + 0.5) / 10 % 1.0
+        V = A * w * np.cos(2 * np.pi * phase)
+        x = np.column_stack([xy, z0 + A * np.sin(2 * np.pi * phase)])
+        v = np.zeros((300, 3))
+        v[:, 2] = V
+        obs.observe(make_sample(s * 0.01, x, v, phase=phase))
+    df = obs.table()
+    ek_exact = M * np.mean([(A * w * np.cos(2 * np.pi * (k + 0.5) / 10)) ** 2 for k in range(10)]) / 3
+    assert np.all(np.abs(df["T"]) < 1e-12 * ek_exact)
+    assert np.all(np.abs(df["T_local"]) < 1e-12 * ek_exact)
+    np.testing.assert_allclose(df["Ek"], ek_exact, rtol=1e-12)
+    # time-averaged bin mean is ~0 over a full cycle, so T_time keeps nearly all of Ek
+    assert np.all(df["T_time"] > 0.9 * ek_exact)
+
+
+def test_known_distribution_gives_its_analytic_moments():
+    # uniform column of non-overlapping-in-the-mean spheres with anisotropic Gaussian
+    # velocities: Ekx = m sx^2 etc., T_local unbiased for T; eta = N V_sphere / (area H) away
+    # from the column's ends. Tolerances: 5 standard errors of the sample means (N ~ 1e5 values).
+    rng = np.random.default_rng(3)
+    sx, sy, sz = 0.1, 0.2, 0.3
+    H, n = 0.2, 400
+    edges = np.linspace(0.0, H, 11)
+    obs = ProfileObserver(edges, AREA, n_phase=1, block_samples=10)
+    for s in range(300):
+        x = np.column_stack([rng.uniform(0, 0.08, n), rng.uniform(0, 0.08, n), rng.uniform(0, H, n)])
+        v = rng.normal(0, 1, (n, 3)) * [sx, sy, sz]
+        obs.observe(make_sample(0.01 * s, x, v))
+    df = obs.table()
+    cnt = 300 * n / 10  # values per bin
+    tol = 5 * np.sqrt(2 / cnt)  # relative SE of a Gaussian variance estimate is sqrt(2/count)
+    np.testing.assert_allclose(df["Ekx"], M * sx ** 2, rtol=tol)
+    np.testing.assert_allclose(df["Ekz"], M * sz ** 2, rtol=tol)
+    t_exact = M * (sx ** 2 + sy ** 2 + sz ** 2) / 3
+    np.testing.assert_allclose(df["T_local"], t_exact, rtol=tol)
+    eta_exact = n * 4 / 3 * np.pi * R ** 3 / (AREA * H)
+    # interior bins only: the end bins lose the caps sticking out of [0, H]
+    np.testing.assert_allclose(df["eta"][1:-1], eta_exact, rtol=0.03)
+    np.testing.assert_allclose(df["n"], n / 10, rtol=0.03)
+    # block standard error of Ekx agrees with the iid estimate sqrt(2/cnt) within 40%
+    se_iid = M * sx ** 2 * np.sqrt(2 / cnt)
+    assert np.all(np.abs(df["Ekx_se"] / se_iid - 1) < 0.4)
+
+
+def test_gamma_from_cumulative_dissipation():
+    # an engine booking a constant power P_k into bin k gives gamma_k = P_k / (area dz)
+    edges = np.linspace(0, 0.1, 6)
+    power = np.array([5.0, 4.0, 3.0, 2.0, 1.0])
+    obs = ProfileObserver(edges, AREA, n_phase=1, block_samples=3)
+    x = np.array([[0.04, 0.04, 0.05]])
+    for s in range(31):
+        t = 0.02 * s
+        obs.observe(make_sample(t, x, [[0, 0, 0]], dissipation=power * t, edges=edges))
+    df = obs.table()
+    # only the first occupied row range is kept; compare the whole booking through attrs-free math
+    obs_all = obs._columns(np.array(obs._blocks), np.array(obs._vol).sum(0), np.array(obs._local).sum(0),
+                           obs.n_samples, obs._diss[0], obs._diss_last, obs.duration)
+    np.testing.assert_allclose(obs_all["gamma"], power / (AREA * 0.02), rtol=1e-12)
+    assert df.attrs["gamma"] == "booked"
+    assert np.allclose(df["gamma_se"].dropna(), 0, atol=1e-9 * power.max())
+
+
+def test_reading_empty_observer_raises_and_bad_edges_are_refused():
+    obs = ProfileObserver(np.linspace(0, 1, 3), AREA)
+    with pytest.raises(RuntimeError):
+        obs.table()
+    with pytest.raises(ValueError, match="edges"):
+        ProfileObserver([0.0, 0.0, 1.0], AREA)
+    with pytest.raises(ValueError, match="area"):
+        ProfileObserver([0.0, 1.0], -1.0)
+
+
+def test_state_dict_round_trip_gives_the_same_table():
+    rng = np.random.default_rng(4)
+    edges = np.linspace(0, 0.1, 5)
+    a = ProfileObserver(edges, AREA, n_phase=2, block_samples=3)
+    samples = [make_sample(0.01 * s, np.column_stack([rng.uniform(0, .08, 20), rng.uniform(0, .08, 20),
+                                                      rng.uniform(0, .1, 20)]),
+                           rng.normal(size=(20, 3)), phase=(s % 2) / 2 + 0.25) for s in range(10)]
+    for s in samples[:5]:
+        a.observe(s)
+    b = ProfileObserver(edges, AREA, n_phase=2, block_samples=3)
+    b.load_state_dict({k: np.asarray(v) for k, v in a.state_dict().items()})
+    for s in samples[5:]:
+        a.observe(s)
+        b.observe(s)
+    assert a.table().equals(b.table())
