@@ -17,6 +17,8 @@ from __future__ import annotations
 import dataclasses
 import os
 import shutil
+import signal
+import threading
 import time
 from enum import IntEnum
 from pathlib import Path
@@ -101,6 +103,9 @@ def run(sim, t_end, *, sample_interval, first_sample=None, observers=(), checkpo
         checkpoint_every=120.0, progress=True, wall_limit=None, description="run") -> Run:
     """Drive ``sim`` to ``t_end`` [s], sampling every ``sample_interval`` [s].
 
+    Ctrl-C (SIGINT) stops the run at the end of the current sample with
+    ``RunStatus.INTERRUPTED``, a checkpoint written when a folder was given.
+
     Parameters
     ----------
     sim : a stepping Simulation (softdem or ed_bed)
@@ -141,8 +146,16 @@ def run(sim, t_end, *, sample_interval, first_sample=None, observers=(), checkpo
     wall0 = time.perf_counter()
     last_ckpt = wall0
     status, message = RunStatus.FINISHED, "reached t_end"
+    # Ctrl-C is deferred to the end of the current sample, so that the observers, the ledger
+    # series and the sample counter always agree in what a checkpoint keeps
+    stop = []
+    previous = None
+    if threading.current_thread() is threading.main_thread():
+        previous = signal.signal(signal.SIGINT, lambda *_: stop.append(True))
     try:
         while k < n_total:
+            if stop:
+                raise KeyboardInterrupt
             tk = first + k * sample_interval
             if tk > sim.t:
                 sim.advance_to(tk)
@@ -170,6 +183,8 @@ def run(sim, t_end, *, sample_interval, first_sample=None, observers=(), checkpo
         status = RunStatus.INTERRUPTED
         message = f"interrupted at t = {sim.t:.6g} s after {k} of {n_total} samples; measurements kept"
     finally:
+        if previous is not None:
+            signal.signal(signal.SIGINT, previous)
         if bar is not None:
             bar.close()
     if folder is not None:
