@@ -1,0 +1,40 @@
+"""``python -m studies {quick, breakdown, paper, convergence, stability, bench}``."""
+from __future__ import annotations
+
+import importlib
+import sys
+
+COMMANDS = {
+    "quick": "studies.quick",
+    "breakdown": "studies.breakdown",
+    "paper": "studies.paper",
+    "convergence": "studies.convergence",
+    "stability": "studies.stability",
+}
+BENCHES = {"softdem": "studies.bench_softdem", "ed_bed": "studies.bench_ed_bed",
+           "kinetic": "studies.bench_kinetic"}
+
+USAGE = ("usage: python -m studies {quick,breakdown,paper,convergence,stability} [options]\n"
+         "       python -m studies bench {softdem,ed_bed,kinetic} [options]\n"
+         "each command takes --help")
+
+
+def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv or argv[0] in ("-h", "--help"):
+        print(USAGE)
+        return 0
+    cmd, rest = argv[0], argv[1:]
+    if cmd == "bench":
+        if not rest or rest[0] not in BENCHES:
+            print(f"bench: choose one of {sorted(BENCHES)}", file=sys.stderr)
+            return 2
+        return importlib.import_module(BENCHES[rest[0]]).main(rest[1:])
+    if cmd not in COMMANDS:
+        print(f"unknown command {cmd!r}\n{USAGE}", file=sys.stderr)
+        return 2
+    return importlib.import_module(COMMANDS[cmd]).main(rest)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,53 @@
+"""Figures of profile tables (matplotlib, Agg backend; written atomically as PNG)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+from .storage import atomic_path  # noqa: E402
+
+__all__ = ["plot_profiles", "save_figure"]
+
+
+def save_figure(fig, path) -> Path:
+    path = Path(path)
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, bbox_inches="tight", format="png")
+    plt.close(fig)
+    return path
+
+
+def plot_profiles(tables: dict, path, kinetic: dict | None = None, title=""):
+    """Ek(z), T(z) (phase mean removed) and T_local(z), eta(z), gamma(z) of labelled profile
+    tables; kinetic-theory T(z), eta(z), gamma(z) tables overlaid as lines. z in units of d."""
+    fig, ax = plt.subplots(1, 3, figsize=(13, 4.5), sharey=True)
+    for label, t in tables.items():
+        d = t.attrs.get("bed", {}).get("diameter", 0.012)
+        z = t["z"] / d
+        ax[0].errorbar(t["Ek"], z, xerr=t["Ek_se"], fmt="o-", ms=3, label=f"{label} Ek")
+        ax[0].errorbar(t["T"], z, xerr=t["T_se"], fmt="s--", ms=3, label=f"{label} T (phase)")
+        ax[0].plot(t["T_local"], z, ":", label=f"{label} T_local")
+        ax[1].errorbar(t["eta"], z, xerr=t["eta_se"], fmt="o-", ms=3, label=label)
+        if t["gamma"].notna().any():
+            ax[2].errorbar(t["gamma"], z, xerr=t["gamma_se"], fmt="o-", ms=3, label=label)
+    for label, k in (kinetic or {}).items():
+        d = k.attrs.get("d", 0.012)
+        z = k["z"] / d
+        ax[0].plot(k["T"], z, "k-", lw=1.5, label=f"kinetic T ({label})")
+        ax[1].plot(k["eta"], z, "k-", lw=1.5, label=f"kinetic ({label})")
+        ax[2].plot(k["gamma"], z, "k-", lw=1.5, label=f"kinetic ({label})")
+    ax[0].set_xscale("log")
+    ax[0].set_xlabel("Ek, T [J]")
+    ax[1].set_xlabel("volume fraction eta")
+    ax[2].set_xlabel("dissipation rate gamma [W/m^3]")
+    ax[2].set_xscale("log")
+    ax[0].set_ylabel("z / d")
+    for a in ax:
+        a.legend(fontsize=7)
+        a.grid(alpha=0.3)
+    fig.suptitle(title)
+    return save_figure(fig, path)

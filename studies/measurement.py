@@ -1,0 +1,97 @@
+"""One measurement: a bed, an engine, a transient and a statistics window, giving a profile table.
+
+``run_profile`` builds the engine's scene and settled state from a ``PaperBed``, books
+dissipation on the observer's height bins, drives the engine through the transient (no
+sampling) and the statistics window (samples at the centres of ``n_phase`` phase bins of each
+drive period, so every phase bin is equally sampled), and returns the profile table of
+DESIGN.md with ``attrs`` recording the bed, the engine, its options, the durations, the wall
+time, the ledger residual and the run's status.
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+
+from .bed import PaperBed
+from .driver import RunStatus, run
+from .fields import ProfileObserver
+
+__all__ = ["run_profile", "make_simulation"]
+
+
+def make_simulation(bed: PaperBed, engine: str, edges=None, seed=0, **options):
+    """The engine's Simulation of ``bed`` from its settled state, booking dissipation on ``edges``."""
+    scene = bed.scene(engine)
+    state = bed.initial_state(engine, seed=seed)
+    if engine == "softdem":
+        import softdem as mod
+    else:
+        import ed_bed as mod
+    opts = mod.Options(dissipation_edges=None if edges is None else np.asarray(edges), **options)
+    return mod.Simulation(scene, state, opts), opts
+
+
+def run_profile(bed: PaperBed, engine="softdem", duration=1.0, transient=0.5, n_phase=8,
+                samples_per_period=None, bin_width=None, z_max=None, seed=0, progress=True,
+                checkpoint=None, wall_limit=None, observers=(), **options):
+    """Profile table of ``bed`` simulated by ``engine`` ('softdem' or 'ed_bed').
+
+    Parameters
+    ----------
+    duration : float
+        Statistics window [s] after the transient.
+    transient : float
+        Simulated time [s] run before sampling starts.
+    n_phase : int
+        Drive-phase bins for the phase-resolved temperature ``T``.
+    samples_per_period : int, optional
+        Samples per drive period (default ``n_phase``); must be a multiple of ``n_phase``.
+    bin_width, z_max : float, optional
+        Height bins [m] (default d/2, up to the box top; the table stops at the highest
+        occupied bin).
+    **options
+        Passed to the engine's ``Options`` (for example ``dt`` for softdem, ``tc`` for ed_bed).
+    """
+    if not duration > 0:
+        raise ValueError(f"duration: must be > 0 s, got {duration}")
+    if not transient >= 0:
+        raise ValueError(f"transient: must be >= 0 s, got {transient}")
+    if engine not in ("softdem", "ed_bed"):
+        raise ValueError(f"engine: must be 'softdem' or 'ed_bed', got {engine!r}")
+    spp = n_phase if samples_per_period is None else int(samples_per_period)
+    if spp < 1 or spp % n_phase:
+        raise ValueError(f"samples_per_period: must be a positive multiple of n_phase={n_phase}, got {spp}")
+    edges = bed.edges(bin_width, z_max)
+    sim, opts = make_simulation(bed, engine, edges, seed=seed, **options)
+    if bed.frequency > 0:
+        interval = bed.period / spp
+        # first sample at the centre of a phase bin, whole periods after the transient
+        first = (np.ceil(transient / bed.period) + 0.5 / spp) * bed.period
+    else:
+        interval, first = duration / 200, transient
+    t_end = first + duration
+    obs = ProfileObserver(edges, bed.area, n_phase=n_phase,
+                          block_samples=max(1, int(round(duration / interval / 40))), n_blocks=10)
+    wall0 = time.perf_counter()
+    if first > sim.t:
+        sim.advance_to(first)
+    wall_transient = time.perf_counter() - wall0
+    res = run(sim, t_end, sample_interval=interval, first_sample=first,
+              observers=[obs, *observers], progress=progress, checkpoint=checkpoint,
+              wall_limit=wall_limit, description=f"{engine} A={bed.amplitude:g} f={bed.frequency:g}")
+    table = obs.table()
+    led = res.simulation.ledger
+    flowed = abs(led.floor_work) + abs(led.dissipated) + abs(led.held_initial)
+    table.attrs.update({
+        "bed": bed.to_dict(), "engine": engine,
+        "options": {k: (v.tolist() if isinstance(v, np.ndarray) else v)
+                    for k, v in dataclasses.asdict(opts).items() if k != "dissipation_edges"},
+        "transient": float(transient), "duration": float(res.t_end - first),
+        "wall_seconds": float(time.perf_counter() - wall0), "wall_transient": wall_transient,
+        "status": RunStatus(res.status).name, "message": res.message,
+        "ledger_residual": float(led.residual), "ledger_residual_rel": float(led.residual / flowed),
+        "Gamma": bed.Gamma, "S": bed.S, "bulk": obs.bulk(),
+    })
+    return table

@@ -1,0 +1,69 @@
+"""The main job: the paper bed at 1 mm / 100 Hz, a short real run, its profile table and a PNG.
+
+Starts from the shipped settled bed, runs softdem (the paper's model; ``--engine ed_bed`` for
+the event-driven engine) for a short transient and statistics window, solves the kinetic
+theory of the same bed, prints the profile table and writes under ``--out``:
+``profile.parquet/.csv/.json`` (attrs: bed, engine, options, durations, wall time, ledger
+residual, versions), ``kinetic.*`` and ``profiles.png``.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pandas as pd
+
+from .bed import PaperBed
+from .cache import versions
+from .figures import plot_profiles
+from .measurement import run_profile
+from .storage import write_json, write_table
+
+__all__ = ["quick", "main"]
+
+
+def quick(out="studies_out/quick", engine="softdem", amplitude=0.001, frequency=100.0,
+          duration=0.5, transient=0.3, progress=True):
+    """Run the quick study; returns ``(profile table, kinetic table or None)``."""
+    out = Path(out)
+    bed = PaperBed(amplitude=amplitude, frequency=frequency)
+    table = run_profile(bed, engine=engine, duration=duration, transient=transient,
+                        progress=progress)
+    table.attrs["versions"] = versions()
+    write_table(table, out / "profile")
+    kin = None
+    try:
+        import kinetic
+        kin = kinetic.solve(**bed.kinetic_inputs(), closure="dense")
+        write_table(kin, out / "kinetic")
+    except Exception as exc:  # the quick study still reports the particles' profile
+        print(f"kinetic theory: {type(exc).__name__}: {exc}")
+    plot_profiles({engine: table}, out / "profiles.png",
+                  kinetic={"dense": kin} if kin is not None and "T" in kin else None,
+                  title=f"paper bed, A = {amplitude * 1e3:g} mm, f = {frequency:g} Hz, "
+                        f"Gamma = {bed.Gamma:.2f}, {engine}")
+    write_json(out / "config.json", {"bed": bed.to_dict(), "engine": engine, "duration": duration,
+                                     "transient": transient, "versions": versions()})
+    return table, kin
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m studies quick", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", default="studies_out/quick")
+    p.add_argument("--engine", default="softdem", choices=["softdem", "ed_bed"])
+    p.add_argument("--amplitude", type=float, default=0.001, help="A [m]")
+    p.add_argument("--frequency", type=float, default=100.0, help="f [Hz]")
+    p.add_argument("--duration", type=float, default=0.5, help="statistics window [s]")
+    p.add_argument("--transient", type=float, default=0.3, help="transient [s]")
+    a = p.parse_args(argv)
+    table, kin = quick(a.out, a.engine, a.amplitude, a.frequency, a.duration, a.transient)
+    with pd.option_context("display.max_rows", 200, "display.width", 160,
+                           "display.float_format", "{:.4g}".format):
+        print(table[["z", "n", "eta", "Ek", "T", "T_time", "T_local", "gamma", "Ek_se", "T_se"]])
+    at = table.attrs
+    print(f"\n{at['engine']}: {at['duration']:.3g} s of statistics after {at['transient']:.3g} s, "
+          f"wall {at['wall_seconds']:.1f} s, ledger residual {at['ledger_residual_rel']:.2e} "
+          f"of the energy that flowed; bulk {at['bulk']}")
+    print(f"written to {a.out}/ (profile.parquet, profile.csv, profiles.png)")
+    return 0
