@@ -18,7 +18,7 @@ from .bed import PaperBed
 from .driver import RunStatus, run
 from .fields import ProfileObserver
 
-__all__ = ["run_profile", "make_simulation"]
+__all__ = ["run_profile", "make_simulation", "profile_case", "profile_config"]
 
 
 def make_simulation(bed: PaperBed, engine: str, edges=None, seed=0, **options):
@@ -95,3 +95,32 @@ def run_profile(bed: PaperBed, engine="softdem", duration=1.0, transient=0.5, n_
         "Gamma": bed.Gamma, "S": bed.S, "bulk": obs.bulk(),
     })
     return table
+
+
+def profile_config(bed: PaperBed, engine: str, duration: float, transient: float, **options) -> dict:
+    """The JSON-able configuration of one profile case (the key of the case cache)."""
+    return {"kind": "profile", "bed": bed.to_dict(), "engine": engine, "duration": float(duration),
+            "transient": float(transient), "options": dict(sorted(options.items()))}
+
+
+def profile_case(config: dict):
+    """Run one profile case from its configuration (module level: picklable for executors).
+
+    A numerical failure of the engine is an outcome, not a crash of the sweep: the table is then
+    empty with ``attrs['status']`` naming the exception and ``attrs['message']`` its diagnosis.
+    """
+    import pandas as pd
+    bed_fields = dict(config["bed"])
+    bed_fields["box"] = tuple(bed_fields["box"])
+    bed = PaperBed(**bed_fields)
+    opts = dict(config.get("options", {}))
+    wall_limit = opts.pop("wall_limit", None)
+    try:
+        return run_profile(bed, engine=config["engine"], duration=config["duration"],
+                           transient=config["transient"], progress=False, wall_limit=wall_limit,
+                           **opts)
+    except (RuntimeError, FloatingPointError) as exc:
+        t = pd.DataFrame(columns=["z", "n", "eta", "Ek", "T", "T_time", "T_local", "gamma"])
+        t.attrs.update({"bed": bed.to_dict(), "engine": config["engine"], "status": type(exc).__name__,
+                        "message": str(exc), "Gamma": bed.Gamma, "S": bed.S})
+        return t

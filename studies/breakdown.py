@@ -1,0 +1,265 @@
+"""Where kinetic theory breaks down: particle engines against the kinetic solver over (A, f).
+
+For every case (the paper's cases plus a grid spanning Gamma = 0.3 to 80) and particle engine,
+one row with: A, f, Gamma, S, simulated and wall time; the bed-averaged T/Ek for each way of
+removing the mean motion (``T_time``: time-averaged bin mean; ``T``: same height and drive
+phase; ``T_local``: same bin, same instant), whose complement 1 - T/Ek is the coherent part of
+the motion; per kinetic closure set, the relative L2 error of the kinetic T(z) against the
+particles' T(z) and against their Ek(z), the same for eta(z) and gamma(z), and the verdict
+(kinetic T within 20% of the particles' T or not); the shape of Ek(z) and gamma(z).
+
+Which decomposition captures the collective bouncing: ``T`` removes only the motion locked to
+the drive's phase; ``T_local`` removes any coherent motion of a height bin at each instant,
+including period doubling and the irregular bouncing of the whole bed at Gamma > 1, which is
+not phase locked. Comparing ``T/Ek`` with ``T_local/Ek`` case by case shows how much of the
+coherent motion is not locked to the floor.
+
+Shape rule (``classify``): over the bins holding the bed (n >= 20% of its maximum), the mean
+of the bottom, middle and top thirds b, c, t and their mean q: "uniform" if
+max - min < 0.2 q; else "U-shaped" if c < min(b, t) - 0.1 q; else "rising" if t > b, otherwise
+"falling".
+
+L2 error: ||q_kin(z) - q(z)|| / ||q(z)|| over the bins holding the bed (eta >= 10% of its
+maximum), the kinetic profile interpolated to the bin centres.
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from .bed import PAPER_CASES, PaperBed
+from .cache import CaseCache, sweep, versions
+from .measurement import profile_case, profile_config
+from .storage import write_json, write_table
+
+__all__ = ["breakdown", "classify", "l2_error", "grid_cases", "kinetic_profiles", "main"]
+
+ENGINES = ("softdem", "ed_bed")
+
+
+def grid_cases(n_gamma=6, freqs=(10.0, 20.0, 30.0, 50.0, 70.0, 100.0), gamma_range=(0.3, 80.0),
+               g=9.81):
+    """(A, f) of a grid over Gamma (log spaced) and f; A = Gamma g / (2 pi f)^2."""
+    out = []
+    for f in freqs:
+        for G in np.geomspace(*gamma_range, n_gamma):
+            out.append((float(G * g / (2 * np.pi * f) ** 2), float(f)))
+    return out
+
+
+def paper_cases():
+    seen, out = set(), []
+    for cases in PAPER_CASES.values():
+        for c in cases:
+            if c not in seen:
+                seen.add(c)
+                out.append(c)
+    return out
+
+
+def classify(z, q, n):
+    """Shape of a profile q(z) by the rule of the module docstring."""
+    z, q, n = np.asarray(z), np.asarray(q), np.asarray(n)
+    ok = (n >= 0.2 * np.nanmax(n)) & np.isfinite(q)
+    if ok.sum() < 3:
+        return "undetermined"
+    parts = np.array_split(q[ok], 3)
+    b, c, t = (float(np.mean(p)) for p in parts)
+    mean = (b + c + t) / 3
+    if max(b, c, t) - min(b, c, t) < 0.2 * abs(mean):
+        return "uniform"
+    if c < min(b, t) - 0.1 * abs(mean):
+        return "U-shaped"
+    return "rising" if t > b else "falling"
+
+
+def l2_error(z, q, zk, qk, mask):
+    """Relative L2 error of the kinetic profile (zk, qk) against q(z) on ``mask``."""
+    z, q = np.asarray(z)[mask], np.asarray(q)[mask]
+    zk, qk = np.asarray(zk), np.asarray(qk)
+    if z.size == 0 or zk.size < 2 or not np.all(np.isfinite(qk)):
+        return np.nan
+    o = np.argsort(zk)
+    qi = np.interp(z, zk[o], qk[o], left=np.nan, right=0.0)
+    good = np.isfinite(qi) & np.isfinite(q)
+    if good.sum() == 0:
+        return np.nan
+    return float(np.linalg.norm(qi[good] - q[good]) / np.linalg.norm(q[good]))
+
+
+def closure_sets():
+    import kinetic
+    names = getattr(kinetic, "CLOSURE_SETS", None)
+    return list(names) if names is not None else ["paper", "dense"]
+
+
+def kinetic_profiles(bed: PaperBed):
+    """Kinetic solution of ``bed`` for each closure set: {name: table} (status in attrs)."""
+    import kinetic
+    out = {}
+    for name in closure_sets():
+        try:
+            out[name] = kinetic.solve(**bed.kinetic_inputs(), closure=name)
+        except (RuntimeError, ValueError) as exc:
+            t = pd.DataFrame(columns=["z", "eta", "T", "gamma"])
+            t.attrs.update({"status": type(exc).__name__, "message": str(exc)})
+            out[name] = t
+    return out
+
+
+def _row(bed, engine, prof, kin):
+    at = prof.attrs
+    row = {"A": bed.amplitude, "f": bed.frequency, "Gamma": bed.Gamma, "S": bed.S,
+           "engine": engine, "status": at.get("status", "?"),
+           "simulated": at.get("duration", np.nan), "wall": at.get("wall_seconds", np.nan),
+           "ledger_residual_rel": at.get("ledger_residual_rel", np.nan)}
+    if len(prof) == 0:
+        row["message"] = at.get("message", "")
+        return row
+    bulk = at["bulk"]
+    for k in ("T_time", "T", "T_local"):
+        row[f"{k}/Ek"] = bulk[k] / bulk["Ek"]
+    z, n = prof["z"].to_numpy(float), prof["n"].to_numpy(float)
+    eta = prof["eta"].to_numpy(float)
+    mask = eta >= 0.1 * np.nanmax(eta)
+    row["Ek_shape"] = classify(z, prof["Ek"], n)
+    row["T_shape"] = classify(z, prof["T"], n)
+    row["gamma_shape"] = classify(z, prof["gamma"], n) if prof["gamma"].notna().any() else "not booked"
+    for name, k in kin.items():
+        row[f"kin_status[{name}]"] = str(k.attrs.get("status", "?"))
+        if len(k) == 0 or "T" not in k:
+            continue
+        zk = k["z"].to_numpy(float)
+        row[f"err_T[{name}]"] = l2_error(z, prof["T"], zk, k["T"], mask)
+        row[f"err_T_local[{name}]"] = l2_error(z, prof["T_local"], zk, k["T"], mask)
+        row[f"err_Ek[{name}]"] = l2_error(z, prof["Ek"], zk, k["T"], mask)
+        row[f"err_eta[{name}]"] = l2_error(z, prof["eta"], zk, k["eta"], mask)
+        if prof["gamma"].notna().any():
+            row[f"err_gamma[{name}]"] = l2_error(z, prof["gamma"], zk, k["gamma"], mask)
+        e = row[f"err_T[{name}]"]
+        row[f"verdict[{name}]"] = ("holds" if e <= 0.2 else "breaks") if np.isfinite(e) else "no profile"
+    return row
+
+
+def agreement(profiles: dict) -> pd.DataFrame:
+    """ED against DEM on the cases both ran: relative L2 difference of Ek, T, T_local, eta and
+    the fraction of bins where they agree within 2 combined standard errors."""
+    rows = []
+    for (A, f), by_engine in profiles.items():
+        a, b = by_engine.get("softdem"), by_engine.get("ed_bed")
+        if a is None or b is None or len(a) == 0 or len(b) == 0:
+            continue
+        nb = min(len(a), len(b))
+        a, b = a.iloc[:nb], b.iloc[:nb]
+        mask = (a["eta"] >= 0.1 * a["eta"].max()).to_numpy()
+        row = {"A": A, "f": f, "Gamma": (2 * np.pi * f) ** 2 * A / 9.81}
+        for q in ("Ek", "T", "T_local", "eta"):
+            x, y = a[q].to_numpy(float)[mask], b[q].to_numpy(float)[mask]
+            row[f"diff_{q}"] = float(np.linalg.norm(y - x) / np.linalg.norm(x))
+            se = np.hypot(a[q + "_se"].to_numpy(float)[mask], b[q + "_se"].to_numpy(float)[mask])
+            row[f"within_2se_{q}"] = float(np.mean(np.abs(y - x) <= 2 * se))
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def breakdown(cases, engines=ENGINES, duration=2.0, transient=1.0, out="studies_out/breakdown",
+              executor=None, max_workers=None, progress=True, wall_limit=1800.0):
+    """Run the breakdown study; returns (table, agreement table). Cases are cached in ``out``."""
+    out = Path(out)
+    cache = CaseCache(out / "cases")
+    configs, keys = [], []
+    for A, f in cases:
+        bed = PaperBed(amplitude=A, frequency=f)
+        for engine in engines:
+            configs.append(profile_config(bed, engine, duration, transient, wall_limit=wall_limit))
+            keys.append((A, f, engine))
+    tables = sweep(profile_case, configs, cache, executor=executor, max_workers=max_workers,
+                   progress=progress, description="breakdown")
+    rows, profiles = [], {}
+    for (A, f, engine), prof in zip(keys, tables):
+        bed = PaperBed(amplitude=A, frequency=f)
+        rows.append(_row(bed, engine, prof, kinetic_profiles(bed)))
+        profiles.setdefault((A, f), {})[engine] = prof
+    table = pd.DataFrame(rows)
+    table.attrs.update({"duration": duration, "transient": transient, "engines": list(engines),
+                        "versions": versions()})
+    agree = agreement(profiles)
+    write_table(table, out / "breakdown")
+    write_table(agree, out / "agreement")
+    write_json(out / "config.json", {"cases": cases, "engines": list(engines),
+                                     "duration": duration, "transient": transient,
+                                     "versions": versions()})
+    try:
+        plot_map(table, out / "breakdown_map.png")
+    except ValueError as exc:
+        print(f"map figure skipped: {exc}")
+    return table, agree
+
+
+def plot_map(table, path):
+    """Kinetic error over (Gamma, S) for each closure set, the paper's cases marked, the 20% line."""
+    from .figures import plt, save_figure
+    cols = [c for c in table.columns if c.startswith("err_T[")]
+    if not cols:
+        raise ValueError("no kinetic errors to map")
+    fig, axes = plt.subplots(1, len(cols), figsize=(5 * len(cols), 4.2), squeeze=False)
+    paper = set(paper_cases())
+    for ax, c in zip(axes[0], cols):
+        t = table[np.isfinite(table[c].astype(float))]
+        if len(t) == 0:
+            ax.set_title(f"{c}: no converged profile")
+            continue
+        sc = ax.scatter(t["Gamma"], t["S"], c=np.log10(t[c].astype(float)), cmap="viridis",
+                        marker="o", s=40)
+        fig.colorbar(sc, ax=ax, label="log10 relative L2 error of T")
+        mark = t[[(a, f) in paper for a, f in zip(t["A"], t["f"])]]
+        ax.scatter(mark["Gamma"], mark["S"], facecolors="none", edgecolors="r", s=120,
+                   label="paper's cases")
+        if len(t) >= 6 and t[c].min() < 0.2 < t[c].max():
+            try:
+                ax.tricontour(np.log10(t["Gamma"]), np.log10(t["S"]), t[c].astype(float),
+                              levels=[0.2], colors="r")
+            except (ValueError, RuntimeError):
+                pass
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel("Gamma = A w^2 / g")
+        ax.set_ylabel("S = (A w)^2 / (g d)")
+        ax.set_title(c)
+        ax.legend(fontsize=7)
+    return save_figure(fig, path)
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m studies breakdown", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", default="studies_out/breakdown")
+    p.add_argument("--quick", action="store_true", help="the paper's A = 1 mm cases and 8 grid cases, short runs")
+    p.add_argument("--engines", default=",".join(ENGINES))
+    p.add_argument("--duration", type=float, default=None, help="statistics window [s]")
+    p.add_argument("--transient", type=float, default=None, help="transient [s]")
+    p.add_argument("--workers", type=int, default=None, help="local processes (0: serial)")
+    p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address")
+    a = p.parse_args(argv)
+    if a.quick:
+        cases = PAPER_CASES["fig5"] + grid_cases(n_gamma=4, freqs=(20.0, 100.0))
+        duration, transient = a.duration or 0.5, a.transient or 0.3
+    else:
+        cases = paper_cases() + grid_cases()
+        duration, transient = a.duration or 6.0, a.transient or 1.0
+    executor = None
+    if a.scheduler:
+        from distributed import Client
+        executor = Client(a.scheduler).get_executor()
+    table, agree = breakdown(cases, engines=tuple(a.engines.split(",")), duration=duration,
+                             transient=transient, out=a.out, executor=executor,
+                             max_workers=a.workers)
+    with pd.option_context("display.max_columns", 60, "display.width", 250,
+                           "display.float_format", "{:.3g}".format):
+        print(table)
+        print(agree)
+    print(f"written to {a.out}/")
+    return 0
