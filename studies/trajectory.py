@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["DumpObserver"]
+__all__ = ["DumpObserver", "TracerObserver"]
 
 
 class DumpObserver:
@@ -60,3 +60,36 @@ class DumpObserver:
             raise ValueError(f"{self.path}: the trajectory is shorter than its checkpoint says")
         with open(self.path, "r+") as fh:
             fh.truncate(size)
+
+
+class TracerObserver:
+    """Time series of a few tracer spheres: those nearest given heights at the first sample.
+
+    ``table()`` has one row per sample and tracer: t [s], tracer, height0 [m], z [m], vx, vy,
+    vz [m/s] (the paper's figures 3 and 4 show such series at h = 0.302, 0.145, 0.004 m).
+    """
+
+    def __init__(self, heights=(0.302, 0.145, 0.004)):
+        self.heights = tuple(float(h) for h in heights)
+        self.ids = None
+        self.rows = []
+
+    def observe(self, sample):
+        x = np.asarray(sample.x)
+        if self.ids is None:
+            self.ids = np.array([int(np.argmin(np.abs(x[:, 2] - h))) for h in self.heights])
+        v = np.asarray(sample.v)
+        for h, i in zip(self.heights, self.ids):
+            self.rows.append((sample.t, int(i), h, x[i, 2], v[i, 0], v[i, 1], v[i, 2]))
+
+    def state_dict(self):
+        return {"ids": np.array([] if self.ids is None else self.ids, dtype=np.int64),
+                "rows": np.array(self.rows, dtype=float).reshape(-1, 7)}
+
+    def load_state_dict(self, d):
+        self.ids = np.array(d["ids"]) if len(d["ids"]) else None
+        self.rows = [tuple(r) for r in d["rows"]]
+
+    def table(self):
+        import pandas as pd
+        return pd.DataFrame(self.rows, columns=["t", "tracer", "height0", "z", "vx", "vy", "vz"])

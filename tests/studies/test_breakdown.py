@@ -1,0 +1,39 @@
+"""The shape rule and the L2 error of the breakdown study, on profiles with known shapes."""
+import numpy as np
+import pytest
+
+from studies.breakdown import classify, grid_cases, l2_error
+from studies.bed import PaperBed
+
+
+@pytest.mark.parametrize("q, shape", [
+    (lambda z: 1 + z, "rising"),
+    (lambda z: 2 - z, "falling"),
+    (lambda z: 1 + 3 * (z - 0.5) ** 2, "U-shaped"),
+    (lambda z: 1 + 0.01 * np.sin(9 * z), "uniform"),
+])
+def test_classify_known_shapes(q, shape):
+    z = np.linspace(0, 1, 30)
+    assert classify(z, q(z), np.ones_like(z)) == shape
+
+
+def test_classify_ignores_the_sparse_top():
+    # a rising profile whose last bins hold almost nothing: the rule looks only at the bed
+    z = np.linspace(0, 1, 30)
+    n = np.where(z < 0.8, 1.0, 0.01)
+    q = np.where(z < 0.8, 2 - z, 100.0)
+    assert classify(z, q, n) == "falling"
+
+
+def test_l2_error_of_a_scaled_profile():
+    # kinetic profile 10% above the particles' everywhere: relative L2 error 0.1 exactly
+    z = np.linspace(0, 1, 20)
+    q = np.exp(-z)
+    assert l2_error(z, q, z, 1.1 * q, np.ones(20, bool)) == pytest.approx(0.1, rel=1e-12)
+
+
+def test_grid_spans_the_requested_gamma():
+    cases = grid_cases()
+    g = [PaperBed(amplitude=A, frequency=f).Gamma for A, f in cases]
+    assert len(cases) >= 36
+    assert min(g) == pytest.approx(0.3, rel=1e-9) and max(g) == pytest.approx(80, rel=1e-9)
