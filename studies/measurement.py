@@ -29,7 +29,8 @@ def make_simulation(bed: PaperBed, engine: str, edges=None, seed=0, **options):
         import softdem as mod
     else:
         import ed_bed as mod
-    opts = mod.Options(dissipation_edges=None if edges is None else np.asarray(edges), **options)
+    opts = mod.Options(dissipation_edges=None if edges is None else tuple(map(float, edges)),
+                       **options)
     return mod.Simulation(scene, state, opts), opts
 
 
