@@ -1,0 +1,23 @@
+"""ed_bed: event-driven inelastic (rough) hard spheres on a vertically vibrating floor.
+
+Exact free flight under gravity between instantaneous collisions; no time step. SI units.
+
+    floor = ed_bed.Floor(amplitude=0.001, frequency=30.0, restitution=0.5)
+    scene = ed_bed.Scene(radius=[0.006], density=1000.0, restitution=0.25,
+                         box=ed_bed.Box(0.08, 0.08, 1.0), floor=floor)
+    state = ed_bed.State.from_arrays(scene, x=[[0.04, 0.04, 0.02]], v=[[0, 0, 0]])
+    sim = ed_bed.Simulation(scene, state)
+    sim.advance_to(1.0)
+    print(sim.sample().x, sim.ledger.residual)
+"""
+from .config import (Box, ConstantRestitution, Floor, Options, Scene, State,
+                     VelocityDependentRestitution, hertz_contact_time)
+from .engine import EventKind, Status
+from .simulation import EventStorm, Ledger, NonFiniteError, OverlapError, Sample, Simulation
+from .pour import pour
+
+__all__ = [
+    "Box", "Floor", "Scene", "Options", "State", "ConstantRestitution",
+    "VelocityDependentRestitution", "hertz_contact_time", "Simulation", "Sample", "Ledger",
+    "EventStorm", "OverlapError", "NonFiniteError", "EventKind", "Status", "pour",
+]

@@ -1,0 +1,62 @@
+"""The event calendar: a complete binary (tournament) tree over the spheres' next events.
+
+Each sphere i holds exactly one scheduled event (time ``evt[i]``, kind, partner, and the
+partner's collision counter when it was predicted). Leaf ``P + i`` of ``tree`` stands for sphere i;
+each internal node holds the index of the sphere with the earlier event of its two children, so
+the root ``tree[1]`` is the next event. Replacing a sphere's event walks one leaf-to-root path:
+O(log N). Stale events are not searched for and removed: an event with partner j is invalid when
+``cnt[j]`` (j's number of velocity changes) no longer equals the counter stored with it, and is
+then simply re-predicted when it reaches the root (the scheme of Marin, Risso & Cordero,
+J. Comput. Phys. 109, 306, 1993, with per-particle counters as in DynamO).
+
+Capacity is fixed at construction, one slot per sphere (``P`` = next power of two >= N), so the
+calendar cannot overflow; the integer status of the event loop reports the failures that can
+happen (see ``engine.Status``). Ties are broken towards the lower index: deterministic.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ._jit import njit
+
+
+def tree_size(n: int) -> int:
+    """P: the number of leaves, a power of two >= n."""
+    p = 1
+    while p < n:
+        p *= 2
+    return p
+
+
+@njit
+def tree_build(tree, evt, n, p):
+    """Fill every node from the leaves; O(P)."""
+    for i in range(p):
+        tree[p + i] = i if i < n else -1
+    for k in range(p - 1, 0, -1):
+        a = tree[2 * k]
+        b = tree[2 * k + 1]
+        if b < 0 or (a >= 0 and evt[a] <= evt[b]):
+            tree[k] = a
+        else:
+            tree[k] = b
+
+
+@njit
+def tree_update(tree, evt, i, p):
+    """Sphere i's event time changed: repair its path to the root; O(log P)."""
+    k = (p + i) >> 1
+    while k >= 1:
+        a = tree[2 * k]
+        b = tree[2 * k + 1]
+        if b < 0 or (a >= 0 and evt[a] <= evt[b]):
+            tree[k] = a
+        else:
+            tree[k] = b
+        k >>= 1
+
+
+@njit
+def tree_min(tree):
+    """Index of the sphere with the earliest event."""
+    return tree[1]

@@ -1,0 +1,454 @@
+"""The event loop: one compiled kernel over plain arrays.
+
+Delayed states (DynamO's choice, measured as the right one here): sphere i stores its position
+and velocity at its own time ``TP[i]`` and is brought to the present only when it takes part in
+an event. An event then costs O(neighbours + log N) instead of the O(N) of synchronising every
+sphere; a probe (``Simulation.sample``) computes present positions on the side and writes
+nothing, so sampling cannot change the trajectory, and ``advance_to(t)`` simply stops before the
+first event after t (sample and checkpoint times are virtual events that touch no sphere).
+
+Free flight under gravity is exact: r(t) = r0 + v0 tau - g tau^2/2 z. A sphere *riding* the
+floor has z = s(t) + R, v_z = s'(t) and moves freely in x and y. Event kinds (``EventKind``):
+pair collision (relative motion linear, or conservative advancement when a riding sphere takes
+part), floor contact (``floor_events.floor_contact_time``), lid contact, cell crossing (linear in
+x, y; quadratic in z), take-off (riding ends where s'' = -g), recheck (re-predict, no change).
+
+Cells have width >= the largest diameter; the bottom z cell is at least 2A + R_max high, so only
+its spheres can touch the floor and a riding sphere never crosses a z boundary; edge cells of
+open axes reach to infinity. On periodic axes a partner in a neighbouring cell across the edge
+is taken at its image (shift of one box length), so a box of 1 or 2 cells still finds every
+image; at execution the minimum image is used (unique since periodic lengths > 2 d_max).
+
+The kernel returns an integer status (``Status``) and fills ``diag``; ``Simulation`` raises the
+named exception. Nothing is allocated in the loop.
+"""
+from __future__ import annotations
+
+import math
+from enum import IntEnum
+
+import numpy as np
+
+from ._jit import njit
+from .calendar import tree_min, tree_update
+from .floor_events import (floor_acc, floor_contact_time, floor_pos, floor_vel, lid_contact_time,
+                           takeoff_time)
+from .rules import collide_pair, collide_wall, restitution
+
+
+class EventKind(IntEnum):
+    NONE = 0
+    PAIR = 1
+    FLOOR = 2
+    LID = 3
+    CELL = 4
+    TAKEOFF = 5
+    RECHECK = 6
+
+
+class Status(IntEnum):
+    OK = 0
+    STORM = 1
+    OVERLAP = 2
+    NONFINITE = 3
+
+
+# fp: float parameters
+F_G, F_A, F_W, F_PHI, F_EW, F_MUW, F_BW, F_TC, F_VSTICK, F_MU, F_BETA, F_LP0, F_LP1, \
+    F_STORM, F_OVTOL = range(15)
+NF = 15
+# ip: integer parameters
+I_N, I_FLOOR, I_LID, I_LAW, I_ROUGH, I_CHECK, I_NBINS, I_WINDOW, I_P = range(9)
+NI = 9
+# geometry: GF = [Lx, Ly, Lz, hx, hy, hz, ox, oy, oz, lid], GI = [ncx, ncy, ncz, px, py, pz]
+# ledger LED
+L_FLOOR, L_LID, L_PPN, L_PPT, L_PFN, L_PFT = range(6)
+NL = 6
+# counters CNTR
+C_EVENTS, C_PP, C_FLOOR, C_LID, C_CELL, C_TAKEOFF, C_RIDE, C_STALE, C_TC, C_RECHECK, C_WIN = range(11)
+NC = 11
+
+K_NONE, K_PAIR, K_FLOOR, K_LID, K_CELL, K_TAKEOFF, K_RECHECK = 0, 1, 2, 3, 4, 5, 6
+
+
+@njit
+def pos_at(i, t, X, V, TP, RIDE, R, fp):
+    """Position and velocity of sphere i at time t, computed on the side (nothing written)."""
+    tau = t - TP[i]
+    x = X[i, 0] + V[i, 0] * tau
+    y = X[i, 1] + V[i, 1] * tau
+    if RIDE[i]:
+        z = floor_pos(t, fp[F_A], fp[F_W], fp[F_PHI]) + R[i]
+        vz = floor_vel(t, fp[F_A], fp[F_W], fp[F_PHI])
+    else:
+        g = fp[F_G]
+        z = X[i, 2] + tau * (V[i, 2] - 0.5 * g * tau)
+        vz = V[i, 2] - g * tau
+    return x, y, z, vz
+
+
+@njit
+def advance(i, t, X, V, TP, RIDE, R, M, fp, LED):
+    """Bring sphere i to time t in place; a riding sphere's energy change is the floor's work."""
+    x, y, z, vz = pos_at(i, t, X, V, TP, RIDE, R, fp)
+    if RIDE[i]:
+        g = fp[F_G]
+        LED[L_FLOOR] += M[i] * (0.5 * (vz * vz - V[i, 2] * V[i, 2]) + g * (z - X[i, 2]))
+    X[i, 0] = x
+    X[i, 1] = y
+    X[i, 2] = z
+    V[i, 2] = vz
+    TP[i] = t
+
+
+@njit
+def cell_bounds(c, k, GF, GI):
+    """Lower and upper boundary of cell c along axis k (infinite at the edges of open axes)."""
+    nc = GI[k]
+    per = GI[3 + k]
+    lo = GF[6 + k] + c * GF[3 + k]
+    hi = GF[6 + k] + (c + 1) * GF[3 + k]
+    if per:
+        if c == nc - 1:
+            hi = GF[k]
+        if c == 0:
+            lo = 0.0
+    else:
+        if c == 0:
+            lo = -np.inf
+        if c == nc - 1:
+            hi = np.inf
+    return lo, hi
+
+
+@njit
+def cell_coord(x, k, GF, GI):
+    c = int(math.floor((x - GF[6 + k]) / GF[3 + k]))
+    nc = GI[k]
+    if c < 0:
+        c = 0 if not GI[3 + k] else (c % nc)
+    if c >= nc:
+        c = nc - 1 if not GI[3 + k] else (c % nc)
+    return c
+
+
+@njit
+def link(i, CC, CELL, HEAD, NXT, PRV, GI):
+    f = (CC[i, 0] * GI[1] + CC[i, 1]) * GI[2] + CC[i, 2]
+    CELL[i] = f
+    h = HEAD[f]
+    NXT[i] = h
+    PRV[i] = -1
+    if h >= 0:
+        PRV[h] = i
+    HEAD[f] = i
+
+
+@njit
+def unlink(i, CELL, HEAD, NXT, PRV):
+    p = PRV[i]
+    q = NXT[i]
+    if p >= 0:
+        NXT[p] = q
+    else:
+        HEAD[CELL[i]] = q
+    if q >= 0:
+        PRV[q] = p
+
+
+@njit
+def pair_time_linear(dx, dy, dz, ux, uy, uz, sig):
+    """Time until |dr + du tau| = sig, approaching; inf if never. 0 if touching and approaching."""
+    b = dx * ux + dy * uy + dz * uz
+    if b >= 0.0:
+        return np.inf
+    c = dx * dx + dy * dy + dz * dz - sig * sig
+    if c <= 0.0:
+        return 0.0
+    u2 = ux * ux + uy * uy + uz * uz
+    disc = b * b - u2 * c
+    if disc < 0.0:
+        return np.inf
+    return c / (-b + math.sqrt(disc))
+
+
+@njit
+def pair_time_riding(i, j, sx, sy, sz, t, tmax, X, V, TP, RIDE, R, fp):
+    """Contact time of a pair of which one sphere rides the floor (non-linear relative motion),
+    by conservative advancement: a step never longer than the gap over the largest possible
+    relative speed, |du| + a_max tau with a_max = g + A w^2, so no contact is stepped over.
+    Near contact (gap < 1e-12 sigma, approaching) the root is bracketed and bisected; the upper
+    end is returned. Returns (time, recheck): after 500 steps without reaching contact the caller
+    re-predicts at ``recheck``."""
+    sig = R[i] + R[j]
+    amax = fp[F_G] + fp[F_A] * fp[F_W] * fp[F_W]
+    tau = t
+    for it in range(500):
+        xi, yi, zi, vzi = pos_at(i, tau, X, V, TP, RIDE, R, fp)
+        xj, yj, zj, vzj = pos_at(j, tau, X, V, TP, RIDE, R, fp)
+        dx = xi - xj - sx
+        dy = yi - yj - sy
+        dz = zi - zj - sz
+        ux = V[i, 0] - V[j, 0]
+        uy = V[i, 1] - V[j, 1]
+        uz = vzi - vzj
+        d = math.sqrt(dx * dx + dy * dy + dz * dz)
+        h = d - sig
+        b = dx * ux + dy * uy + dz * uz
+        if h <= 1e-12 * sig:
+            if b < 0.0:
+                if h <= 0.0:
+                    return tau, np.inf
+                # bracket [tau, hi] and bisect
+                lo = tau
+                vn = -b / d
+                hi = tau + 4.0 * h / vn
+                for k in range(60):
+                    xi, yi, zi, vzi = pos_at(i, hi, X, V, TP, RIDE, R, fp)
+                    xj, yj, zj, vzj = pos_at(j, hi, X, V, TP, RIDE, R, fp)
+                    ex = xi - xj - sx
+                    ey = yi - yj - sy
+                    ez = zi - zj - sz
+                    if ex * ex + ey * ey + ez * ez <= sig * sig:
+                        break
+                    lo = hi
+                    hi = hi + 4.0 * h / vn * (2.0 ** k)
+                for k in range(200):
+                    mid = 0.5 * (lo + hi)
+                    if mid <= lo or mid >= hi:
+                        break
+                    xi, yi, zi, vzi = pos_at(i, mid, X, V, TP, RIDE, R, fp)
+                    xj, yj, zj, vzj = pos_at(j, mid, X, V, TP, RIDE, R, fp)
+                    ex = xi - xj - sx
+                    ey = yi - yj - sy
+                    ez = zi - zj - sz
+                    if ex * ex + ey * ey + ez * ez <= sig * sig:
+                        hi = mid
+                    else:
+                        lo = mid
+                return hi, np.inf
+            h = 1e-12 * sig  # separating from a touch: step on as if just apart
+        u = math.sqrt(ux * ux + uy * uy + uz * uz)
+        step = 2.0 * h / (u + math.sqrt(u * u + 2.0 * amax * h))
+        tau = tau + step
+        if tau > tmax:
+            return np.inf, np.inf
+    return np.inf, tau
+
+
+@njit
+def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+            EVT, EVK, EVP, EVC, TREE):
+    """Schedule sphere i's next event (i is at time t)."""
+    best = np.inf
+    kind = K_NONE
+    partner = -1
+    pcnt = 0
+    g = fp[F_G]
+    riding = RIDE[i]
+    # --- cell crossings
+    for k in range(3):
+        if k == 2 and riding:
+            continue  # the bottom cell holds the whole reach of a riding sphere
+        lo, hi = cell_bounds(CC[i, k], k, GF, GI)
+        if k < 2 or g == 0.0:
+            v = V[i, k]
+            if v > 0.0 and hi < np.inf:
+                dt = (hi - X[i, k]) / v
+                if dt < 0.0:
+                    dt = 0.0
+                if dt < best:
+                    best = dt
+                    kind = K_CELL
+                    partner = 2 * k + 1
+            elif v < 0.0 and lo > -np.inf:
+                dt = (lo - X[i, k]) / v
+                if dt < 0.0:
+                    dt = 0.0
+                if dt < best:
+                    best = dt
+                    kind = K_CELL
+                    partner = 2 * k
+        else:
+            z = X[i, 2]
+            vz = V[i, 2]
+            if hi < np.inf and vz > 0.0:
+                c = hi - z
+                if c < 0.0:
+                    c = 0.0
+                disc = vz * vz - 2.0 * g * c
+                if disc >= 0.0:
+                    dt = 2.0 * c / (vz + math.sqrt(disc))
+                    if dt < best:
+                        best = dt
+                        kind = K_CELL
+                        partner = 5
+            if lo > -np.inf:
+                c = z - lo
+                if c < 0.0:
+                    c = 0.0
+                dt = (vz + math.sqrt(vz * vz + 2.0 * g * c)) / g
+                if dt < best:
+                    best = dt
+                    kind = K_CELL
+                    partner = 4
+    # --- pairs
+    ncx = GI[0]
+    ncy = GI[1]
+    ncz = GI[2]
+    for ox in range(-1, 2):
+        cx = CC[i, 0] + ox
+        sx = 0.0
+        if GI[3]:
+            if cx < 0:
+                cx += ncx
+                sx = -GF[0]
+            elif cx >= ncx:
+                cx -= ncx
+                sx = GF[0]
+        elif cx < 0 or cx >= ncx:
+            continue
+        for oy in range(-1, 2):
+            cy = CC[i, 1] + oy
+            sy = 0.0
+            if GI[4]:
+                if cy < 0:
+                    cy += ncy
+                    sy = -GF[1]
+                elif cy >= ncy:
+                    cy -= ncy
+                    sy = GF[1]
+            elif cy < 0 or cy >= ncy:
+                continue
+            for oz in range(-1, 2):
+                cz = CC[i, 2] + oz
+                sz = 0.0
+                if GI[5]:
+                    if cz < 0:
+                        cz += ncz
+                        sz = -GF[2]
+                    elif cz >= ncz:
+                        cz -= ncz
+                        sz = GF[2]
+                elif cz < 0 or cz >= ncz:
+                    continue
+                j = HEAD[(cx * ncy + cy) * ncz + cz]
+                while j >= 0:
+                    if j != i:
+                        if riding or RIDE[j]:
+                            if riding and RIDE[j]:
+                                tau = t - TP[j]
+                                dx = X[i, 0] - (X[j, 0] + V[j, 0] * tau) - sx
+                                dy = X[i, 1] - (X[j, 1] + V[j, 1] * tau) - sy
+                                dz = R[i] - R[j] - sz
+                                dt = pair_time_linear(dx, dy, dz, V[i, 0] - V[j, 0],
+                                                      V[i, 1] - V[j, 1], 0.0, R[i] + R[j])
+                                tc = t + dt
+                                trc = np.inf
+                            else:
+                                tc, trc = pair_time_riding(i, j, sx, sy, sz, t, t + best,
+                                                           X, V, TP, RIDE, R, fp)
+                            if trc - t < best:
+                                best = trc - t
+                                kind = K_RECHECK
+                                partner = -1
+                            if tc - t < best:
+                                best = tc - t
+                                kind = K_PAIR
+                                partner = j
+                                pcnt = CNT[j]
+                        else:
+                            tau = t - TP[j]
+                            dx = X[i, 0] - (X[j, 0] + V[j, 0] * tau) - sx
+                            dy = X[i, 1] - (X[j, 1] + V[j, 1] * tau) - sy
+                            dz = X[i, 2] - (X[j, 2] + tau * (V[j, 2] - 0.5 * g * tau)) - sz
+                            dt = pair_time_linear(dx, dy, dz, V[i, 0] - V[j, 0], V[i, 1] - V[j, 1],
+                                                  V[i, 2] - (V[j, 2] - g * tau), R[i] + R[j])
+                            if dt < best:
+                                best = dt
+                                kind = K_PAIR
+                                partner = j
+                                pcnt = CNT[j]
+                    j = NXT[j]
+    # --- floor (only spheres of the bottom cell can reach it)
+    if ip[I_FLOOR] and CC[i, 2] == 0:
+        if riding:
+            tt = takeoff_time(t, g, fp[F_A], fp[F_W], fp[F_PHI])
+            if tt - t < best:
+                best = tt - t
+                kind = K_TAKEOFF
+                partner = -1
+        else:
+            tf, trc = floor_contact_time(t, X[i, 2], V[i, 2], R[i], g, fp[F_A], fp[F_W], fp[F_PHI],
+                                         t + best)
+            if tf < np.inf:
+                best = tf - t
+                kind = K_FLOOR
+                partner = -1
+            elif trc - t < best:
+                best = trc - t
+                kind = K_RECHECK
+                partner = -1
+    # --- lid
+    if ip[I_LID] and CC[i, 2] == GI[2] - 1 and not riding:
+        dt = lid_contact_time(X[i, 2], V[i, 2], R[i], g, GF[9])
+        if dt < best:
+            best = dt
+            kind = K_LID
+            partner = -1
+    EVT[i] = t + best
+    EVK[i] = kind
+    EVP[i] = partner
+    EVC[i] = pcnt
+    tree_update(TREE, EVT, i, ip[I_P])
+
+
+@njit
+def _book_height(zc, de, LED_H, amount, nb):
+    if nb > 0 and zc >= de[0] and zc < de[nb]:
+        k = np.searchsorted(de, zc, side="right") - 1
+        if k >= 0 and k < nb:
+            LED_H[k] += amount
+
+
+@njit
+def _overlap_check(i, t, X, V, TP, RIDE, R, CC, HEAD, NXT, fp, GF, GI, diag):
+    """Largest overlap of sphere i with its neighbours, as a fraction of the contact distance."""
+    xi, yi, zi, _ = pos_at(i, t, X, V, TP, RIDE, R, fp)
+    worst = 0.0
+    for ox in range(-1, 2):
+        for oy in range(-1, 2):
+            for oz in range(-1, 2):
+                cx = CC[i, 0] + ox
+                cy = CC[i, 1] + oy
+                cz = CC[i, 2] + oz
+                ok = True
+                for k, c in ((0, cx), (1, cy), (2, cz)):
+                    if (c < 0 or c >= GI[k]) and not GI[3 + k]:
+                        ok = False
+                if not ok:
+                    continue
+                cx %= GI[0]
+                cy %= GI[1]
+                cz %= GI[2]
+                j = HEAD[(cx * GI[1] + cy) * GI[2] + cz]
+                while j >= 0:
+                    if j != i:
+                        xj, yj, zj, _ = pos_at(j, t, X, V, TP, RIDE, R, fp)
+                        d0 = xi - xj
+                        d1 = yi - yj
+                        d2 = zi - zj
+                        if GI[3]:
+                            d0 -= GF[0] * np.round(d0 / GF[0])
+                        if GI[4]:
+                            d1 -= GF[1] * np.round(d1 / GF[1])
+                        if GI[5]:
+                            d2 -= GF[2] * np.round(d2 / GF[2])
+                        s = R[i] + R[j]
+                        ov = 1.0 - math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) / s
+                        if ov > worst:
+                            worst = ov
+                            diag[1] = i
+                            diag[2] = j
+                    j = NXT[j]
+    return worst

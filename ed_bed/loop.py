@@ -1,0 +1,251 @@
+"""The one event loop (``run_events``) and its initialisation (``init_calendar``).
+
+Each popped event is checked (stale pair: the partner's collision counter changed since the
+prediction), executed (the spheres involved are brought to the event time, the rule applied,
+energy booked in ``LED`` by kind and in ``DH`` by the height of the contact point), and the
+spheres involved are re-predicted. The loop stops before the first event later than
+``t_end`` (``clock[0] = t_end``), or on a failure with a non-zero ``Status`` and ``diag`` filled:
+
+- STORM: diag = [t, z_mean_hot, n_hot, rate, z_min_hot, z_max_hot, hottest sphere, its events]
+- OVERLAP: diag = [t, i, j, overlap]
+- NONFINITE: diag = [t, i]
+
+Event-storm watchdog: every ``ip[I_WINDOW]`` events the rate (events per sphere per simulated
+second over the window) is compared with ``fp[F_STORM]``; a window of events at one instant
+(inelastic collapse without the TC rule) has an infinite rate, so the loop cannot hang.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit
+from .calendar import tree_build, tree_min
+from .engine import (C_CELL, C_EVENTS, C_FLOOR, C_LID, C_PP, C_RECHECK, C_RIDE, C_STALE, C_TAKEOFF,
+                     C_TC, C_WIN, F_A, F_BETA, F_BW, F_EW, F_G, F_LP0, F_LP1, F_MU, F_MUW, F_OVTOL,
+                     F_PHI, F_STORM, F_TC, F_VSTICK, F_W, I_CHECK, I_LAW, I_N, I_NBINS, I_P,
+                     I_ROUGH, I_WINDOW, K_CELL, K_FLOOR, K_LID, K_PAIR, K_RECHECK, K_TAKEOFF,
+                     L_FLOOR, L_LID, L_PFN, L_PFT, L_PPN, L_PPT, _book_height, _overlap_check,
+                     advance, cell_coord, link, pos_at, predict, unlink)
+from .floor_events import floor_acc, floor_pos, floor_vel
+from .rules import collide_pair, collide_wall, restitution
+
+
+@njit
+def init_calendar(t, X, V, TP, RIDE, R, CNT, CC, CELL, HEAD, NXT, PRV, fp, ip, GF, GI,
+                  EVT, EVK, EVP, EVC, TREE):
+    """Assign cells, predict every sphere's first event at time t, build the tree."""
+    n = ip[I_N]
+    HEAD[:] = -1
+    for i in range(n):
+        for k in range(3):
+            CC[i, k] = cell_coord(X[i, k], k, GF, GI)
+        link(i, CC, CELL, HEAD, NXT, PRV, GI)
+    for i in range(n):
+        EVT[i] = np.inf
+    tree_build(TREE, EVT, n, ip[I_P])
+    for i in range(n):
+        predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
+
+
+@njit
+def _storm_diag(t, dt, X, V, TP, RIDE, R, WC, fp, n, bound, diag):
+    nhot = 0
+    zs = 0.0
+    zmin = np.inf
+    zmax = -np.inf
+    top = 0
+    for i in range(n):
+        if WC[i] > top:
+            top = WC[i]
+            diag[6] = i
+        if WC[i] > bound * dt:
+            x, y, z, vz = pos_at(i, t, X, V, TP, RIDE, R, fp)
+            nhot += 1
+            zs += z
+            zmin = min(zmin, z)
+            zmax = max(zmax, z)
+    if nhot == 0:
+        i = int(diag[6])
+        x, y, z, vz = pos_at(i, t, X, V, TP, RIDE, R, fp)
+        nhot = 1
+        zs = z
+        zmin = z
+        zmax = z
+    diag[1] = zs / nhot
+    diag[2] = nhot
+    diag[4] = zmin
+    diag[5] = zmax
+    diag[7] = top
+
+
+@njit
+def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, HEAD, NXT, PRV,
+               fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, LED, CNTR, DH, DE, WC, diag):
+    """Process events up to t_end [s]; returns a ``Status`` code (0: reached t_end)."""
+    n = ip[I_N]
+    p = ip[I_P]
+    g = fp[F_G]
+    A = fp[F_A]
+    w = fp[F_W]
+    phi = fp[F_PHI]
+    tc = fp[F_TC]
+    rough = ip[I_ROUGH] != 0
+    nb = ip[I_NBINS]
+    window = ip[I_WINDOW]
+    bound = fp[F_STORM]
+    check = ip[I_CHECK] != 0
+    while True:
+        i = tree_min(TREE)
+        t = EVT[i]
+        if not (t <= t_end):
+            clock[0] = t_end
+            return 0
+        clock[0] = t
+        kind = EVK[i]
+        # --- watchdog
+        CNTR[C_EVENTS] += 1
+        CNTR[C_WIN] += 1
+        WC[i] += 1
+        if CNTR[C_WIN] >= window:
+            dtw = t - clock[1]
+            rate = CNTR[C_WIN] / (n * dtw) if dtw > 0.0 else np.inf
+            if rate > bound:
+                diag[0] = t
+                diag[3] = rate
+                _storm_diag(t, dtw, X, V, TP, RIDE, R, WC, fp, n, bound, diag)
+                return 1
+            CNTR[C_WIN] = 0
+            clock[1] = t
+            WC[:] = 0
+        if kind == K_PAIR:
+            j = EVP[i]
+            if CNT[j] != EVC[i]:
+                CNTR[C_STALE] += 1
+                advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
+                predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+                        EVT, EVK, EVP, EVC, TREE)
+                continue
+            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
+            advance(j, t, X, V, TP, RIDE, R, M, fp, LED)
+            RIDE[i] = 0
+            RIDE[j] = 0
+            dx = X[i, 0] - X[j, 0]
+            dy = X[i, 1] - X[j, 1]
+            dz = X[i, 2] - X[j, 2]
+            if GI[3]:
+                dx -= GF[0] * np.round(dx / GF[0])
+            if GI[4]:
+                dy -= GF[1] * np.round(dy / GF[1])
+            if GI[5]:
+                dz -= GF[2] * np.round(dz / GF[2])
+            d = math.sqrt(dx * dx + dy * dy + dz * dz)
+            nx = dx / d
+            ny = dy / d
+            nz = dz / d
+            elastic = tc > 0.0 and (t - TL[i] < tc or t - TL[j] < tc)
+            if elastic:
+                e = 1.0
+                CNTR[C_TC] += 1
+            else:
+                vn = abs((V[i, 0] - V[j, 0]) * nx + (V[i, 1] - V[j, 1]) * ny + (V[i, 2] - V[j, 2]) * nz)
+                e = restitution(ip[I_LAW], fp[F_LP0], fp[F_LP1], vn)
+            dn, dtg, gn = collide_pair(i, j, nx, ny, nz, V, W, M, INER, R, e, fp[F_MU], fp[F_BETA],
+                                       rough and not elastic)
+            LED[L_PPN] += dn
+            LED[L_PPT] += dtg
+            if nb > 0:
+                _book_height(X[i, 2] - R[i] * nz, DE, DH, dn + dtg, nb)
+            TL[i] = t
+            TL[j] = t
+            CNT[i] += 1
+            CNT[j] += 1
+            CNTR[C_PP] += 1
+            if not (math.isfinite(V[i, 0] + V[i, 1] + V[i, 2] + V[j, 0] + V[j, 1] + V[j, 2])):
+                diag[0] = t
+                diag[1] = i
+                return 3
+            predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+                    EVT, EVK, EVP, EVC, TREE)
+            predict(j, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+                    EVT, EVK, EVP, EVC, TREE)
+            if check:
+                for q in (i, j):
+                    ov = _overlap_check(q, t, X, V, TP, RIDE, R, CC, HEAD, NXT, fp, GF, GI, diag)
+                    if ov > fp[F_OVTOL]:
+                        diag[0] = t
+                        diag[3] = ov
+                        return 2
+        elif kind == K_CELL:
+            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
+            k = EVP[i] // 2
+            up = EVP[i] % 2
+            c = CC[i, k] + (1 if up else -1)
+            if GI[3 + k]:
+                if c >= GI[k]:
+                    c = 0
+                    X[i, k] -= GF[k]
+                elif c < 0:
+                    c = GI[k] - 1
+                    X[i, k] += GF[k]
+            unlink(i, CELL, HEAD, NXT, PRV)
+            CC[i, k] = c
+            link(i, CC, CELL, HEAD, NXT, PRV, GI)
+            CNTR[C_CELL] += 1
+            predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+                    EVT, EVK, EVP, EVC, TREE)
+        elif kind == K_FLOOR or kind == K_LID:
+            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
+            if kind == K_FLOOR:
+                vw = floor_vel(t, A, w, phi)
+                nzw = 1.0
+            else:
+                vw = 0.0
+                nzw = -1.0
+            u = (V[i, 2] - vw) * nzw  # < 0 approaching
+            ew = fp[F_EW]
+            ride = (kind == K_FLOOR and g > 0.0 and -ew * u < fp[F_VSTICK]
+                    and floor_acc(t, A, w, phi) >= -g)
+            vz_before = V[i, 2]
+            jz, dn, dtg = collide_wall(i, nzw, vw, V, W, M, INER, R, 0.0 if ride else ew,
+                                       fp[F_MUW], fp[F_BW], rough)
+            if ride:
+                V[i, 2] = vw
+                jz = M[i] * (vw - vz_before)
+                dn = 0.5 * M[i] * u * u
+                zf = floor_pos(t, A, w, phi) + R[i]
+                LED[L_FLOOR] += M[i] * g * (zf - X[i, 2])
+                X[i, 2] = zf
+                RIDE[i] = 1
+                CNTR[C_RIDE] += 1
+            if kind == K_FLOOR:
+                LED[L_FLOOR] += jz * vw
+                CNTR[C_FLOOR] += 1
+                zc = X[i, 2] - R[i]
+            else:
+                CNTR[C_LID] += 1
+                zc = X[i, 2] + R[i]
+            LED[L_PFN] += dn
+            LED[L_PFT] += dtg
+            if nb > 0:
+                _book_height(zc, DE, DH, dn + dtg, nb)
+            CNT[i] += 1
+            if not math.isfinite(V[i, 2]):
+                diag[0] = t
+                diag[1] = i
+                return 3
+            predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+                    EVT, EVK, EVP, EVC, TREE)
+        elif kind == K_TAKEOFF:
+            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
+            RIDE[i] = 0
+            CNT[i] += 1
+            CNTR[C_TAKEOFF] += 1
+            predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+                    EVT, EVK, EVP, EVC, TREE)
+        else:  # K_RECHECK or K_NONE with a finite time
+            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
+            CNTR[C_RECHECK] += 1
+            predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+                    EVT, EVK, EVP, EVC, TREE)
