@@ -1,0 +1,632 @@
+"""Steady 1-D kinetic theory of the vibrated bed as a boundary-value problem.
+
+The model (paper section 2.2 as corrected in ``PAPER_NOTES.md``)::
+
+    dP/dz = -m g n,            integral of n dz = N_A = N / (Lx Ly)
+    dJ/dz = -gamma(n, T),      J = -k(n, T) dT/dz
+    J(0) = J_floor(T(0), P(0)),  J(top) = 0
+
+Coordinates.  With ``x = N(z)/N_A`` (the fraction of particles below a level) hydrostatics
+and mass integrate exactly, ``P = m g N_A (1 - x)``.  We use its logarithmic stretch
+``s = -ln(1 - x)`` on ``[0, S]``, ``S = -ln(delta)``: in ``s`` the free top is a regular
+point where the profile relaxes to the barometric one, ``z(s)`` grows linearly (it is
+log-singular in ``x``), so ``z`` is solved for together with ``T`` and ``J`` and the
+conservation checks after solving are genuine integrals over ``z``.
+
+Unknowns (dimensionless: lengths in d, energies in m g d, fluxes in m g^(3/2) d^(-3/2)):
+``u = logit(eta / eta_max)``, ``j = J / J_ref`` and ``zeta = z / d``.  Taking the volume
+fraction (not T) as unknown makes the equation of state explicit,
+``T = pi d^3 P / (6 eta Z(eta))``: no inversion inside the solver loop, and the logit keeps
+both the dilute top (``eta -> 0``) and a jammed plug (``eta -> eta_max``) well resolved.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numpy as np
+import pandas as pd
+from scipy.integrate import solve_bvp
+from scipy.optimize import brentq
+from scipy.special import expit
+
+from .closures import (Closure, DissipationModel, FloorFluxModel, PressureModel,
+                       _flux_kernel, eta_from_pressure, get_closure)
+
+__all__ = ["Status", "Bed", "Options", "solve", "sweep", "raise_for_status",
+           "KineticError", "NoSteadyStateError", "PlugError", "SolverError", "COLUMNS"]
+
+COLUMNS = ["z", "x", "n", "eta", "T", "P", "J", "gamma"]
+_SQRT_PI = math.sqrt(math.pi)
+
+
+class Status(IntEnum):
+    """Outcome of :func:`solve` (``df.attrs["status"]``)."""
+
+    CONVERGED = 0  #: a resolved fluid profile; post-solve checks passed
+    PLUG = 1  #: the bed freezes: T collapses and eta reaches the jamming/closure limit
+    NO_STEADY_STATE = 2  #: nothing dissipates (e = 1, elastic floor) or nothing drives
+    MAX_NODES = 3  #: solve_bvp ran out of mesh nodes
+    SINGULAR = 4  #: solve_bvp met a singular Jacobian
+    BC_TOLERANCE = 5  #: solve_bvp could not meet the boundary-condition tolerance
+    CHECK_FAILED = 6  #: converged, but a post-solve conservation check failed
+
+
+class KineticError(RuntimeError):
+    """Base of the named outcomes, raised by :func:`raise_for_status` (or ``strict``)."""
+
+    def __init__(self, message, status, attrs=None):
+        super().__init__(message)
+        self.status = status
+        self.attrs = attrs or {}
+
+
+class NoSteadyStateError(KineticError):
+    """The inputs admit no fluidised steady state."""
+
+
+class PlugError(KineticError):
+    """The bed above a thin floor layer is a frozen plug the model cannot describe."""
+
+
+class SolverError(KineticError):
+    """The boundary-value solver failed; the message says what to change."""
+
+
+# ------------------------------------------------------------------ inputs
+
+
+@dataclass(frozen=True)
+class Bed:
+    """Physical inputs (SI).  Give ``N_A`` [m^-2] or ``N`` with ``Lx, Ly`` [m]."""
+
+    d: float  # particle diameter [m]
+    m: float  # particle mass [kg]
+    e: float  # particle-particle restitution [-]
+    A: float  # floor amplitude [m]
+    f: float  # floor frequency [Hz]
+    N_A: float  # particles per unit floor area [m^-2]
+    e_w: float = 1.0  # floor restitution [-]
+    g: float = 9.81  # gravity [m/s^2]
+
+    @classmethod
+    def from_inputs(cls, *, N=None, N_A=None, d, m, e, e_w=1.0, A, f, g=9.81,
+                    Lx=None, Ly=None):
+        for name, val in (("d", d), ("m", m), ("g", g)):
+            _positive(name, val)
+        for name, val in (("e", e), ("e_w", e_w)):
+            _finite(name, val)
+            if not 0.0 <= val <= 1.0:
+                raise ValueError(f"{name}={val!r} must lie in [0, 1]")
+        for name, val in (("A", A), ("f", f)):
+            _finite(name, val)
+            if val < 0:
+                raise ValueError(f"{name}={val!r} must be >= 0")
+        if N_A is not None:
+            if N is not None:
+                raise ValueError("give either N_A or N (with Lx, Ly), not both")
+            _positive("N_A", N_A)
+            na = float(N_A)
+        else:
+            if N is None:
+                raise ValueError("N_A (particles per m^2) or N with Lx, Ly is required")
+            _positive("N", N)
+            if Lx is None or Ly is None:
+                raise ValueError("N needs the box sides Lx and Ly [m] (or give N_A)")
+            _positive("Lx", Lx)
+            _positive("Ly", Ly)
+            na = float(N) / (float(Lx) * float(Ly))
+        return cls(float(d), float(m), float(e), float(A), float(f), na, float(e_w),
+                   float(g))
+
+    @property
+    def depth(self) -> float:
+        """``N_A d^2`` [-], the number of particles above one d^2 of floor."""
+        return self.N_A * self.d ** 2
+
+    @property
+    def V2(self) -> float:
+        """Mean square floor velocity ``<V^2> = (A omega)^2 / 2`` [m^2/s^2]."""
+        return 0.5 * (2.0 * math.pi * self.A * self.f) ** 2
+
+
+def _finite(name, val):
+    try:
+        ok = math.isfinite(float(val))
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}={val!r} must be a real number") from None
+    if not ok:
+        raise ValueError(f"{name}={val!r} must be finite")
+
+
+def _positive(name, val):
+    _finite(name, val)
+    if not float(val) > 0:
+        raise ValueError(f"{name}={val!r} must be > 0")
+
+
+@dataclass(frozen=True)
+class Options:
+    """Numerical options.
+
+    ``tol``: solve_bvp collocation tolerance; ``bc_tol`` its boundary tolerance;
+    ``max_nodes``: node budget; ``delta``: the top cut, the fraction of particles left
+    above the solved column (``S = -ln delta``); ``check_tol``: the relative tolerance of
+    the post-solve conservation checks; ``continuation``: allow continuation in depth
+    when a direct solve fails; ``t_collapse``: the plug is diagnosed where
+    ``T < t_collapse * T(0)`` with ``eta >= eta_jam``.
+    """
+
+    tol: float = 1e-6
+    bc_tol: float = 1e-9
+    max_nodes: int = 20000
+    delta: float = 1e-6
+    check_tol: float = 1e-6
+    continuation: bool = True
+    t_collapse: float = 1e-3
+    n_initial: int = 60
+
+    def __post_init__(self):
+        if not 0 < self.tol < 1:
+            raise ValueError(f"tol={self.tol!r} must lie in (0, 1)")
+        if not 0 < self.bc_tol < 1:
+            raise ValueError(f"bc_tol={self.bc_tol!r} must lie in (0, 1)")
+        if not (isinstance(self.max_nodes, (int, np.integer)) and self.max_nodes >= 10):
+            raise ValueError(f"max_nodes={self.max_nodes!r} must be an integer >= 10")
+        if not 0 < self.delta < 0.1:
+            raise ValueError(f"delta={self.delta!r} must lie in (0, 0.1)")
+        if not 0 < self.t_collapse < 1:
+            raise ValueError(f"t_collapse={self.t_collapse!r} must lie in (0, 1)")
+        if not self.n_initial >= 10:
+            raise ValueError(f"n_initial={self.n_initial!r} must be >= 10")
+
+
+# ------------------------------------------------------------------ the model
+
+_A_K = 24.0 / math.pi + 27.0 / 4.0  # conductivity: 4 G n + (9 pi/8) n G, in eta^2 g units
+
+
+class _Model:
+    """Dimensionless right-hand side, boundary conditions and profile of one bed.
+
+    Units: lengths d, energies m g d, pressures m g / d^2, fluxes m g^(3/2) d^(-3/2).
+    Unknowns y = (u, w, zeta): u = logit(eta / eta_max), w = -d ln T / ds = J h / (k T),
+    zeta = z / d, with h = dzeta/ds.
+    """
+
+    def __init__(self, bed: Bed, cl: Closure, depth: float | None = None,
+                 drive_scale: float = 1.0):
+        self.bed, self.cl = bed, cl
+        self.Nh = bed.depth if depth is None else float(depth)
+        self.e, self.e_w = bed.e, bed.e_w
+        self.V2h = drive_scale ** 2 * bed.V2 / (bed.g * bed.d)  # <V^2> / (g d)
+        self.Awh = math.sqrt(2.0 * self.V2h)  # A omega / sqrt(g d)
+        emax = cl.eta_max
+        self.emax = emax if math.isfinite(emax) else 1.0
+        self.zc = cl._zcoef(bed.e)
+        if cl.dissipation is DissipationModel.PAPER:
+            self.gcoef = 24.0 * (1.0 - bed.e) / _SQRT_PI
+        else:
+            self.gcoef = 12.0 * (1.0 - bed.e ** 2) / _SQRT_PI
+
+    # -- local closures from (s, u)
+    def local(self, s, u):
+        eps = expit(-u)
+        eta = self.emax * expit(u)
+        g, dlg = self.cl._g0_and_slope(eta, eps)
+        Z = 1.0 + self.zc * eta * g
+        D = eps * (1.0 + self.zc * g * (1.0 + eta * dlg) * eta / Z)  # d ln(eta Z)/du > 0
+        ex = np.exp(-s)
+        T = (math.pi / 6.0) * self.Nh * ex / (eta * Z)
+        h = (math.pi / 6.0) * self.Nh * ex / eta  # dzeta/ds
+        ig = 1.0 / g
+        kt = (_A_K * eta * eta * g + 5.625 * eta + (75.0 / 64.0) * ig) / _SQRT_PI  # k/sqrt(T)
+        dkt = (_A_K * eta * g * (2.0 + eta * dlg) + 5.625
+               - (75.0 / 64.0) * dlg * ig) / _SQRT_PI
+        # gamma h^2 / (k T), with the powers of T cancelled (no under/overflow)
+        ghk = self.gcoef * (6.0 / math.pi) * eta * eta * g * h * h / kt
+        return eta, eps, T, h, kt, ghk, D, eta * dkt / kt
+
+    def dissipation(self, s, u):
+        """Dimensionless gamma (units m g^(3/2) d^(-5/2))."""
+        eta, eps, T, h, kt, ghk, D, lk = self.local(s, u)
+        return ghk * kt * T / (h * h)
+
+    def rhs(self, s, y):
+        u, w = y[0], y[1]
+        eta, eps, T, h, kt, ghk, D, lk = self.local(s, u)
+        du = (w - 1.0) / D
+        dw = -ghk + w * (1.5 * w - 1.0 - eps * du * (1.0 + lk))
+        return np.vstack((du, dw, h))
+
+    def floor_flux(self, T0):
+        """Dimensionless floor flux at the floor temperature T0 (units m g d)."""
+        sig = math.sqrt(T0)
+        if self.cl.floor_flux is FloorFluxModel.EXACT:
+            nu0 = self.Awh / sig
+            npts = int(min(8192, max(48, 8.0 * nu0)))
+            c = np.cos((np.arange(npts) + 0.5) * (0.5 * math.pi / npts))
+            sym = 0.5 * (_flux_kernel(nu0 * c, self.e_w) + _flux_kernel(-nu0 * c, self.e_w))
+            return self.Nh * sig * float(sym.mean())
+        ew = self.e_w
+        return (self.Nh / (math.sqrt(2.0 * math.pi) * sig)
+                * (2.0 * (1.0 + ew) * self.V2h - (1.0 - ew * ew) * (T0 + 1.5 * self.V2h)))
+
+    def bc(self, ya, yb):
+        eta, eps, T, h, kt, ghk, D, lk = self.local(np.zeros(1), ya[:1])
+        T0 = float(T[0])
+        jb = self.floor_flux(T0)
+        return np.array([ya[1] - jb * h[0] / (kt[0] * T0 ** 1.5), yb[1], ya[2]])
+
+    def flux(self, s, y):
+        """Dimensionless J on the mesh."""
+        eta, eps, T, h, kt, *_ = self.local(s, y[0])
+        return y[1] * kt * T ** 1.5 / h
+
+    # -- the isothermal initial guess
+    def u_isothermal(self, s, T):
+        eta = eta_from_pressure(self.Nh * np.exp(-s), np.broadcast_to(T, s.shape), 1.0,
+                                self.e, self.cl)
+        eta = np.clip(eta, 1e-300, self.emax * (1.0 - 1e-15))
+        return np.log(eta / self.emax) - np.log1p(-eta / self.emax)
+
+    def from_T(self, s, T):
+        """Guess (u, w, zeta) from a temperature profile T(s): J from the dissipation."""
+        u = self.u_isothermal(s, T)
+        eta, eps, Tl, h, kt, ghk, D, lk = self.local(s, u)
+        gh = ghk * kt * Tl ** 1.5 / h
+        cum = np.concatenate(([0.0], np.cumsum(0.5 * (gh[1:] + gh[:-1]) * np.diff(s))))
+        J = cum[-1] - cum
+        z = np.concatenate(([0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(s))))
+        return np.vstack((u, J * h / (kt * Tl ** 1.5), z))
+
+    def guess(self, s):
+        """Isothermal profile whose total dissipation balances the floor input."""
+
+        def mismatch(lt):
+            T = math.exp(lt)
+            u = self.u_isothermal(s, np.full_like(s, T))
+            eta, eps, Tl, h, kt, ghk, D, lk = self.local(s, u)
+            diss = float(np.trapezoid(ghk * kt * Tl ** 1.5 / h, s))
+            jb = self.floor_flux(T)
+            if jb <= 0:
+                return 50.0  # floor absorbing: T too high
+            return math.log(jb) - math.log(max(diss, 1e-300))
+
+        try:
+            lt = brentq(mismatch, math.log(1e-10), math.log(1e10), xtol=1e-4)
+        except ValueError:
+            lt = math.log(max(self.V2h, 1e-6))
+        return self.from_T(s, np.full_like(s, math.exp(lt)))
+
+    def map_guess(self, other: "_Model", s, y):
+        """A solution y of ``other`` (another depth or drive) as a guess for this model:
+        keep T(s) and w(s), recompute u and zeta."""
+        T = other.local(s, y[0])[2]
+        u = self.u_isothermal(s, T)
+        h = self.local(s, u)[3]
+        z = np.concatenate(([0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(s))))
+        return np.vstack((u, y[1], z))
+
+
+# ------------------------------------------------------------------ solving
+
+
+def _initial_mesh(S, n):
+    a = np.geomspace(1e-4, 1.0, n // 3)
+    b = np.linspace(0.0, S, n - n // 3)
+    return np.unique(np.concatenate((a, b, [0.0, S])))
+
+
+def _remesh(sol, n):
+    """A mesh of n nodes equidistributing the arc length of the solution (each component
+    scaled by its range) plus a uniform part; solve_bvp never removes nodes, so
+    continuation would otherwise accumulate them."""
+    s, yp = sol.x, sol.yp
+    if len(s) <= n:
+        return s, sol.y
+    rng = np.ptp(sol.y, axis=1) + 1e-30
+    mon = 1.0 / (s[-1] - s[0]) + np.sqrt(np.sum((yp / rng[:, None]) ** 2, axis=0))
+    cum = np.concatenate(([0.0], np.cumsum(0.5 * (mon[1:] + mon[:-1]) * np.diff(s))))
+    snew = np.interp(np.linspace(0.0, cum[-1], n), cum, s)
+    snew = np.unique(np.concatenate((snew, [s[0], s[-1]])))
+    return snew, sol.sol(snew)
+
+
+def _bvp(model, s, y, opts):
+    with np.errstate(all="ignore"):
+        return solve_bvp(model.rhs, model.bc, s, y, tol=opts.tol, bc_tol=opts.bc_tol,
+                         max_nodes=opts.max_nodes)
+
+
+def _solve_core(bed, cl, opts, guess=None):
+    """Solve one bed.  Returns (model, sol, info); sol may be unconverged."""
+    S = -math.log(opts.delta)
+    model = _Model(bed, cl)
+    info = {"continuation_steps": 0, "attempts": 0, "guess": "isothermal"}
+    if guess is not None:
+        gs, gy, gbed = guess
+        s = np.asarray(gs, float)
+        if abs(s[-1] - S) < 1e-12:
+            other = _Model(gbed, cl)
+            y = gy if gbed.depth == bed.depth else model.map_guess(other, s, gy)
+            sol = _bvp(model, s, y, opts)
+            info["attempts"] += 1
+            info["guess"] = "previous solution"
+            if sol.status == 0:
+                return model, sol, info
+    s = _initial_mesh(S, opts.n_initial)
+    sol = _bvp(model, s, model.guess(s), opts)
+    info["attempts"] += 1
+    info["guess"] = "isothermal"
+    if sol.status == 0 or not opts.continuation:
+        return model, sol, info
+    # continuation in depth, from a shallow bed (nearly isothermal) to the target
+    target = model.Nh
+    start = min(0.25 * target, 0.5)
+    nstep = max(2, int(math.ceil(math.log(target / start) / math.log(1.5))))
+    depths = np.geomspace(start, target, nstep + 1)
+    cur = _Model(bed, cl, depth=depths[0])
+    sc = _bvp(cur, s, cur.guess(s), opts)
+    info["attempts"] += 1
+    if sc.status != 0:
+        return model, sol, info
+    info["guess"] = "continuation in depth"
+    for dep in depths[1:]:
+        for trial in (dep, None):
+            step_to = dep if trial is not None else math.sqrt(cur.Nh * dep)
+            nxt = _Model(bed, cl, depth=step_to)
+            sm, ym = _remesh(sc, 4 * opts.n_initial)
+            sn = _bvp(nxt, sm, nxt.map_guess(cur, sm, ym), opts)
+            info["attempts"] += 1
+            if sn.status == 0:
+                break
+        if sn.status != 0:
+            info["continuation_failed_at_depth"] = float(step_to)
+            return nxt, sn, info
+        cur, sc = nxt, sn
+        info["continuation_steps"] += 1
+        if cur.Nh < dep:  # took a half step: finish this one
+            nxt = _Model(bed, cl, depth=dep)
+            sm, ym = _remesh(sc, 4 * opts.n_initial)
+            sn = _bvp(nxt, sm, nxt.map_guess(cur, sm, ym), opts)
+            info["attempts"] += 1
+            if sn.status != 0:
+                info["continuation_failed_at_depth"] = float(dep)
+                return nxt, sn, info
+            cur, sc = nxt, sn
+            info["continuation_steps"] += 1
+    return cur, sc, info
+
+
+# ------------------------------------------------------------------ checks and table
+
+_GL_X, _GL_W = np.polynomial.legendre.leggauss(5)
+
+
+def _integrals(model, sol):
+    """Integral over z of n and gamma (dimensionless), by 5-point Gauss-Legendre on every
+    mesh interval of the collocation spline, with dzeta from the spline's derivative."""
+    s = sol.x
+    a, b = s[:-1], s[1:]
+    half = 0.5 * (b - a)
+    pts = (0.5 * (a + b))[:, None] + half[:, None] * _GL_X[None, :]
+    wts = half[:, None] * _GL_W[None, :]
+    pts, wts = pts.ravel(), wts.ravel()
+    y = sol.sol(pts)
+    dz = sol.sol(pts, 1)[2]
+    eta, eps, T, h, kt, ghk, D, lk = model.local(pts, y[0])
+    gam = ghk * kt * T ** 1.5 / (h * h)
+    nh = (6.0 / math.pi) * eta
+    return float(np.sum(wts * nh * dz)), float(np.sum(wts * gam * dz))
+
+
+def _checks(model, sol, opts):
+    S = sol.x[-1]
+    mass, diss = _integrals(model, sol)
+    J = model.flux(sol.x, sol.y)
+    y0 = sol.y[:, 0]
+    T0 = float(model.local(np.zeros(1), y0[:1])[2][0])
+    jb = model.floor_flux(T0)
+    above = model.Nh * math.exp(-S)  # particles above the cut: P(cut) / (m g)
+    ref = abs(jb) if jb != 0 else 1.0
+    return {
+        "energy": abs(diss - (J[0] - J[-1])) / ref,  # int gamma dz vs J(0) - J(top)
+        "energy_floor": abs(diss - jb) / ref,  # int gamma dz vs J_bottom(T0)
+        "mass": abs(mass + above - model.Nh) / model.Nh,  # int n dz (+ above cut) vs N_A
+        "bc_floor": abs(J[0] - jb) / ref,
+        "bc_top": abs(J[-1]) / ref,
+        "collocation": float(np.max(sol.rms_residuals)) if sol.rms_residuals is not None
+        else float("nan"),
+        "finite": bool(np.all(np.isfinite(sol.y))),
+    }
+
+
+def _plug(model, s, eta, T, z, opts):
+    """Diagnose the plug: T collapsed and eta at the jamming (or the closure's) limit."""
+    cl = model.cl
+    lim = min(cl.eta_jam, cl.eta_max)
+    thr = lim * (1.0 - 1e-3)
+    Tmax = float(np.max(T))
+    jam = eta >= thr
+    cold = T <= opts.t_collapse * Tmax
+    both = jam & cold
+    if not np.any(both):
+        return None
+    i_jam = int(np.argmax(jam))
+    i_cold = int(np.argmax(cold))
+    x = 1.0 - np.exp(-s)
+    return {
+        "z_jam": float(z[i_jam]),  # lowest level where eta reaches the limit [m]
+        "x_jam": float(x[i_jam]),
+        "z_collapse": float(z[i_cold]),  # lowest level where T < t_collapse * T_max [m]
+        "x_collapse": float(x[i_cold]),
+        "frozen_fraction": float(1.0 - x[min(i_jam, i_cold)]),
+        "T_ratio": float(np.min(T) / Tmax),
+        "eta_max": float(np.max(eta)),
+        "eta_limit": float(lim),
+        "closure_eta_max": float(cl.eta_max),
+    }
+
+
+def _table(model, sol, bed):
+    s, y = sol.x, sol.y
+    d, m, g = bed.d, bed.m, bed.g
+    eta, eps, T, h, kt, ghk, D, lk = model.local(s, y[0])
+    Js = m * g ** 1.5 * d ** -1.5
+    J = y[1] * kt * T ** 1.5 / h
+    gam = ghk * kt * T ** 1.5 / (h * h)
+    df = pd.DataFrame({
+        "z": y[2] * d,
+        "x": -np.expm1(-s),
+        "n": (6.0 / math.pi) * eta / d ** 3,
+        "eta": eta,
+        "T": T * m * g * d,
+        "P": model.Nh * np.exp(-s) * m * g / d ** 2,
+        "J": J * Js,
+        "gamma": gam * Js / d,
+    })
+    return df
+
+
+def _advice(status, opts):
+    if status is Status.MAX_NODES:
+        return (f"raise max_nodes (now {opts.max_nodes}) or loosen tol (now {opts.tol:g}); "
+                "or pass a nearby solution as guess=")
+    if status is Status.SINGULAR:
+        return ("the collocation Jacobian is singular: try a nearby solution as guess=, "
+                "a smaller delta, or another closure set")
+    if status is Status.BC_TOLERANCE:
+        return f"loosen bc_tol (now {opts.bc_tol:g}) or tighten tol"
+    return ""
+
+
+def _empty(attrs):
+    df = pd.DataFrame({c: np.zeros(0) for c in COLUMNS})
+    df.attrs.update(attrs)
+    return df
+
+
+def solve(*, N=None, N_A=None, d, m, e, e_w=1.0, A, f, g=9.81, Lx=None, Ly=None,
+          closure="paper", tol=1e-6, max_nodes=20000, delta=1e-6, options=None,
+          guess=None, strict=False) -> pd.DataFrame:
+    """Steady kinetic-theory profile of a vibrated bed.
+
+    Parameters (SI): ``N_A`` particles per floor area [m^-2], or ``N`` with the box sides
+    ``Lx, Ly`` [m]; ``d`` diameter [m]; ``m`` mass [kg]; ``e`` particle restitution,
+    ``e_w`` floor restitution [-]; floor ``s(t) = A sin(2 pi f t)``, ``A`` [m], ``f`` [Hz];
+    ``g`` [m/s^2].  ``closure``: a set name of :data:`kinetic.CLOSURE_SETS` or a
+    :class:`kinetic.Closure`.  Numerics: ``tol``, ``max_nodes``, ``delta`` (or a full
+    :class:`Options` as ``options``, which then wins).  ``guess``: a previous result of
+    :func:`solve` (its ``attrs["solution"]``) to start from.  ``strict``: raise the named
+    exception (:func:`raise_for_status`) unless the status is ``CONVERGED``.
+
+    Returns the profile table (one row per collocation node, from the floor up) with
+    columns ``z`` [m], ``x`` (fraction of particles below), ``n`` [m^-3], ``eta``, ``T``
+    [J], ``P`` [Pa], ``J`` [W/m^2], ``gamma`` [W/m^3], and ``attrs``: ``status``
+    (:class:`Status`), ``success``, ``message``, ``converged`` (solve_bvp converged),
+    ``residuals`` (post-solve checks, relative), ``nodes``, ``closure``, ``inputs``,
+    ``options``, ``plug`` (diagnosis or None), ``T_floor``, ``T_top``, ``J_bottom``,
+    ``eta_min``, ``eta_max``, ``wall_time``, ``solution`` (mesh and unknowns, for guess=).
+    """
+    t_start = time.perf_counter()
+    bed = Bed.from_inputs(N=N, N_A=N_A, d=d, m=m, e=e, e_w=e_w, A=A, f=f, g=g, Lx=Lx, Ly=Ly)
+    cl = get_closure(closure)
+    opts = options if options is not None else Options(tol=tol, max_nodes=max_nodes,
+                                                       delta=delta)
+    if not isinstance(opts, Options):
+        raise ValueError(f"options={opts!r} must be a kinetic.Options")
+    gs = None
+    if guess is not None:
+        sol_g = guess.attrs.get("solution") if hasattr(guess, "attrs") else guess
+        if not (isinstance(sol_g, dict) and {"s", "y", "inputs"} <= set(sol_g)):
+            raise ValueError("guess must be a result of kinetic.solve (with attrs['solution'])")
+        gs = (sol_g["s"], sol_g["y"], Bed(**sol_g["inputs"]))
+    attrs = {"inputs": bed.__dict__.copy(), "closure": cl.to_dict(),
+             "options": opts.__dict__.copy(), "plug": None}
+    return _finish(bed, cl, opts, gs, attrs, t_start, strict)
+
+
+def _finish(bed, cl, opts, gs, attrs, t_start, strict):
+    V2 = bed.V2
+    no_ss = None
+    if bed.e == 1.0 and bed.e_w == 1.0:
+        no_ss = ("no steady state: e = 1 and e_w = 1, nothing dissipates, the floor's work "
+                 "heats the bed without bound")
+    elif V2 == 0.0:
+        no_ss = ("no fluidised steady state: A f = 0, nothing drives the bed; it rests on "
+                 "the floor (T = 0)")
+    if no_ss is not None:
+        attrs.update(status=Status.NO_STEADY_STATE, success=False, converged=False,
+                     message=no_ss, nodes=0, residuals={}, wall_time=time.perf_counter()
+                     - t_start)
+        df = _empty(attrs)
+        if strict:
+            raise_for_status(df)
+        return df
+
+    model, sol, info = _solve_core(bed, cl, opts, gs)
+    converged = sol.status == 0 and model.Nh == bed.depth
+    df = _table(model, sol, bed)
+    res = _checks(model, sol, opts)
+    plug = _plug(model, sol.x, df["eta"].to_numpy(), df["T"].to_numpy(),
+                 df["z"].to_numpy(), opts)
+    if plug is not None:
+        status = Status.PLUG
+        where = (f"T falls below {opts.t_collapse:g} of its maximum from z = "
+                 f"{plug['z_collapse']:.4g} m (x = {plug['x_collapse']:.3g}) and eta reaches "
+                 f"{plug['eta_max']:.6g} (limit {plug['eta_limit']:.3g}) from z = "
+                 f"{plug['z_jam']:.4g} m; {100 * plug['frozen_fraction']:.3g}% of the "
+                 f"particles are in a frozen plug, T_min/T_max = {plug['T_ratio']:.3g}")
+        msg = ("plug: " + where + ("" if converged else
+               "; solve_bvp did not converge (" + sol.message + "), this is its last iterate")
+               + ". The kinetic model cannot describe a jammed solid; a dense closure "
+               "(closure='dense') bounds eta but the plug remains for strongly inelastic, "
+               "deep beds")
+    elif not converged:
+        status = {1: Status.MAX_NODES, 2: Status.SINGULAR, 3: Status.BC_TOLERANCE}.get(
+            sol.status, Status.SINGULAR)
+        msg = (f"solver failed: {sol.message}"
+               + (f" (continuation in depth stopped at N_A d^2 = "
+                  f"{info['continuation_failed_at_depth']:.4g} of {bed.depth:.4g})"
+                  if "continuation_failed_at_depth" in info else "")
+               + "; " + _advice(status, opts))
+    else:
+        bad = {k: v for k, v in res.items()
+               if k in ("energy", "mass", "bc_floor", "bc_top") and not v <= opts.check_tol}
+        if bad or not res["finite"]:
+            status = Status.CHECK_FAILED
+            msg = (f"converged, but post-solve checks exceed check_tol={opts.check_tol:g}: "
+                   f"{bad}; tighten tol (now {opts.tol:g})")
+        else:
+            status = Status.CONVERGED
+            msg = "converged: " + sol.message
+    T = df["T"].to_numpy()
+    eta = df["eta"].to_numpy()
+    attrs.update(
+        status=status, success=status is Status.CONVERGED, converged=bool(converged),
+        message=msg, residuals=res, nodes=int(len(sol.x)), plug=plug,
+        T_floor=float(T[0]), T_top=float(T[-1]), eta_min=float(eta.min()),
+        eta_max=float(eta.max()), J_bottom=float(df["J"].iloc[0]),
+        z_top=float(df["z"].iloc[-1]), solver_info=info, bvp_status=int(sol.status),
+        wall_time=time.perf_counter() - t_start,
+        solution={"s": sol.x.copy(), "y": sol.y.copy(), "inputs": bed.__dict__.copy()}
+        if converged else None,
+    )
+    df.attrs.update(attrs)
+    if strict:
+        raise_for_status(df)
+    return df
+
+
+def raise_for_status(df) -> None:
+    """Raise the named exception for a non-converged result of :func:`solve`."""
+    st = df.attrs.get("status")
+    if st is Status.CONVERGED:
+        return
+    cls = {Status.NO_STEADY_STATE: NoSteadyStateError, Status.PLUG: PlugError}.get(
+        st, SolverError)
+    raise cls(df.attrs.get("message", str(st)), st, dict(df.attrs))
