@@ -235,12 +235,14 @@ class _Model:
         eta, eps, T, h, kt, ghk, D, lk = self.local(s, u)
         return ghk * kt * T / (h * h)
 
+    wref = 1.0  # the solver sees w / wref, so that its tolerance is relative in w
+
     def rhs(self, s, y):
-        u, w = y[0], y[1]
+        u, w = y[0], y[1] * self.wref
         eta, eps, T, h, kt, ghk, D, lk = self.local(s, u)
         du = (w - 1.0) / D
         dw = -ghk + w * (1.5 * w - 1.0 - eps * du * (1.0 + lk))
-        return np.vstack((du, dw, h))
+        return np.vstack((du, dw / self.wref, h))
 
     def floor_flux(self, T0):
         """Dimensionless floor flux at the floor temperature T0 (units m g d)."""
@@ -259,7 +261,7 @@ class _Model:
         eta, eps, T, h, kt, ghk, D, lk = self.local(np.zeros(1), ya[:1])
         T0 = float(T[0])
         jb = self.floor_flux(T0)
-        return np.array([ya[1] - jb * h[0] / (kt[0] * T0 ** 1.5), yb[1], ya[2]])
+        return np.array([ya[1] - jb * h[0] / (kt[0] * T0 ** 1.5 * self.wref), yb[1], ya[2]])
 
     def flux(self, s, y):
         """Dimensionless J on the mesh."""
@@ -337,9 +339,17 @@ def _remesh(sol, n):
 
 
 def _bvp(model, s, y, opts):
+    """solve_bvp on unscaled y = (u, w, zeta); the solver sees w / wref."""
+    model.wref = wref = min(1.0, max(float(np.max(np.abs(y[1]))), 1e-8))
+    ys = y.copy()
+    ys[1] /= wref
     with np.errstate(all="ignore"):
-        return solve_bvp(model.rhs, model.bc, s, y, tol=opts.tol, bc_tol=opts.bc_tol,
-                         max_nodes=opts.max_nodes)
+        sol = solve_bvp(model.rhs, model.bc, s, ys, tol=opts.tol, bc_tol=opts.bc_tol,
+                        max_nodes=opts.max_nodes)
+    sol.y[1] *= wref
+    sol.yp[1] *= wref
+    sol.sol.c[..., 1] *= wref  # PPoly coefficients: (4, intervals, components)
+    return sol
 
 
 def _solve_core(bed, cl, opts, guess=None):
