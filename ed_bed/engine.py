@@ -62,8 +62,8 @@ I_N, I_FLOOR, I_LID, I_LAW, I_ROUGH, I_CHECK, I_NBINS, I_WINDOW, I_P = range(9)
 NI = 9
 # geometry: GF = [Lx, Ly, Lz, hx, hy, hz, ox, oy, oz, lid], GI = [ncx, ncy, ncz, px, py, pz]
 # ledger LED
-L_FLOOR, L_LID, L_PPN, L_PPT, L_PFN, L_PFT = range(6)
-NL = 6
+L_FLOOR, L_LID, L_PPN, L_PPT, L_PFN, L_PFT, L_VIR = range(7)
+NL = 7
 # counters CNTR
 C_EVENTS, C_PP, C_FLOOR, C_LID, C_CELL, C_TAKEOFF, C_RIDE, C_STALE, C_TC, C_RECHECK, C_WIN = range(11)
 NC = 11
@@ -237,18 +237,13 @@ def pair_time_riding(i, j, sx, sy, sz, t, tmax, X, V, TP, RIDE, R, fp):
 
 
 @njit
-def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-            EVT, EVK, EVP, EVC, TREE):
-    """Schedule sphere i's next event (i is at time t)."""
+def crossing_time(i, X, V, RIDE, CC, fp, GF, GI):
+    """Time until sphere i leaves its cell, and the code 2 axis + (1 if upwards)."""
     best = np.inf
-    kind = K_NONE
-    partner = -1
-    pcnt = 0
+    code = -1
     g = fp[F_G]
-    riding = RIDE[i]
-    # --- cell crossings
     for k in range(3):
-        if k == 2 and riding:
+        if k == 2 and RIDE[i]:
             continue  # the bottom cell holds the whole reach of a riding sphere
         lo, hi = cell_bounds(CC[i, k], k, GF, GI)
         if k < 2 or g == 0.0:
@@ -259,16 +254,14 @@ def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
                     dt = 0.0
                 if dt < best:
                     best = dt
-                    kind = K_CELL
-                    partner = 2 * k + 1
+                    code = 2 * k + 1
             elif v < 0.0 and lo > -np.inf:
                 dt = (lo - X[i, k]) / v
                 if dt < 0.0:
                     dt = 0.0
                 if dt < best:
                     best = dt
-                    kind = K_CELL
-                    partner = 2 * k
+                    code = 2 * k
         else:
             z = X[i, 2]
             vz = V[i, 2]
@@ -281,8 +274,7 @@ def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
                     dt = 2.0 * c / (vz + math.sqrt(disc))
                     if dt < best:
                         best = dt
-                        kind = K_CELL
-                        partner = 5
+                        code = 5
             if lo > -np.inf:
                 c = z - lo
                 if c < 0.0:
@@ -290,13 +282,31 @@ def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
                 dt = (vz + math.sqrt(vz * vz + 2.0 * g * c)) / g
                 if dt < best:
                     best = dt
-                    kind = K_CELL
-                    partner = 4
-    # --- pairs
+                    code = 4
+    return best, code
+
+
+@njit
+def scan_pairs(i, t, o0, o1, o2, lone, tmax, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, GF, GI):
+    """Earliest pair event of sphere i (at time t) with the spheres of the neighbouring cells.
+
+    Offsets -1..1 on every axis, except on axis ``lone`` (0..2) where only offset o_lone is
+    scanned (the new layer after a cell crossing); lone = -1 scans all 27 cells.
+    Returns (absolute time, partner, partner's counter, kind, whether a riding pair was seen).
+    """
+    best = np.inf
+    partner = -1
+    pcnt = 0
+    kind = K_NONE
+    nonlin = False
+    g = fp[F_G]
+    riding = RIDE[i]
     ncx = GI[0]
     ncy = GI[1]
     ncz = GI[2]
     for ox in range(-1, 2):
+        if lone == 0 and ox != o0:
+            continue
         cx = CC[i, 0] + ox
         sx = 0.0
         if GI[3]:
@@ -309,6 +319,8 @@ def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
         elif cx < 0 or cx >= ncx:
             continue
         for oy in range(-1, 2):
+            if lone == 1 and oy != o1:
+                continue
             cy = CC[i, 1] + oy
             sy = 0.0
             if GI[4]:
@@ -321,6 +333,8 @@ def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
             elif cy < 0 or cy >= ncy:
                 continue
             for oz in range(-1, 2):
+                if lone == 2 and oz != o2:
+                    continue
                 cz = CC[i, 2] + oz
                 sz = 0.0
                 if GI[5]:
@@ -341,19 +355,20 @@ def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
                                 dx = X[i, 0] - (X[j, 0] + V[j, 0] * tau) - sx
                                 dy = X[i, 1] - (X[j, 1] + V[j, 1] * tau) - sy
                                 dz = R[i] - R[j] - sz
-                                dt = pair_time_linear(dx, dy, dz, V[i, 0] - V[j, 0],
-                                                      V[i, 1] - V[j, 1], 0.0, R[i] + R[j])
-                                tc = t + dt
+                                tc = t + pair_time_linear(dx, dy, dz, V[i, 0] - V[j, 0],
+                                                          V[i, 1] - V[j, 1], 0.0, R[i] + R[j])
                                 trc = np.inf
                             else:
-                                tc, trc = pair_time_riding(i, j, sx, sy, sz, t, t + best,
+                                nonlin = True
+                                hor = best if best < tmax else tmax
+                                tc, trc = pair_time_riding(i, j, sx, sy, sz, t, hor,
                                                            X, V, TP, RIDE, R, fp)
-                            if trc - t < best:
-                                best = trc - t
+                            if trc < best:
+                                best = trc
                                 kind = K_RECHECK
                                 partner = -1
-                            if tc - t < best:
-                                best = tc - t
+                            if tc < best:
+                                best = tc
                                 kind = K_PAIR
                                 partner = j
                                 pcnt = CNT[j]
@@ -364,43 +379,104 @@ def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
                             dz = X[i, 2] - (X[j, 2] + tau * (V[j, 2] - 0.5 * g * tau)) - sz
                             dt = pair_time_linear(dx, dy, dz, V[i, 0] - V[j, 0], V[i, 1] - V[j, 1],
                                                   V[i, 2] - (V[j, 2] - g * tau), R[i] + R[j])
-                            if dt < best:
-                                best = dt
+                            if t + dt < best:
+                                best = t + dt
                                 kind = K_PAIR
                                 partner = j
                                 pcnt = CNT[j]
                     j = NXT[j]
-    # --- floor (only spheres of the bottom cell can reach it)
+    return best, partner, pcnt, kind, nonlin
+
+
+@njit
+def _finish(i, t, best, kind, partner, pcnt, X, V, RIDE, R, CC, fp, ip, GF, GI,
+            EVT, EVK, EVP, EVC, TREE):
+    """Add the floor, take-off and lid events to the best so far (absolute time) and schedule."""
+    g = fp[F_G]
     if ip[I_FLOOR] and CC[i, 2] == 0:
-        if riding:
+        if RIDE[i]:
             tt = takeoff_time(t, g, fp[F_A], fp[F_W], fp[F_PHI])
-            if tt - t < best:
-                best = tt - t
+            if tt < best:
+                best = tt
                 kind = K_TAKEOFF
                 partner = -1
         else:
             tf, trc = floor_contact_time(t, X[i, 2], V[i, 2], R[i], g, fp[F_A], fp[F_W], fp[F_PHI],
-                                         t + best)
+                                         best)
             if tf < np.inf:
-                best = tf - t
+                best = tf
                 kind = K_FLOOR
                 partner = -1
-            elif trc - t < best:
-                best = trc - t
+            elif trc < best:
+                best = trc
                 kind = K_RECHECK
                 partner = -1
-    # --- lid
-    if ip[I_LID] and CC[i, 2] == GI[2] - 1 and not riding:
-        dt = lid_contact_time(X[i, 2], V[i, 2], R[i], g, GF[9])
-        if dt < best:
-            best = dt
+    if ip[I_LID] and CC[i, 2] == GI[2] - 1 and not RIDE[i]:
+        tl = t + lid_contact_time(X[i, 2], V[i, 2], R[i], g, GF[9])
+        if tl < best:
+            best = tl
             kind = K_LID
             partner = -1
-    EVT[i] = t + best
+    EVT[i] = best
     EVK[i] = kind
     EVP[i] = partner
     EVC[i] = pcnt
     tree_update(TREE, EVT, i, ip[I_P])
+
+
+@njit
+def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+            EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK):
+    """Schedule sphere i's next event (i is at time t): full scan of the 27 cells.
+    The best pair event is also kept as i's candidate (PT, PP, PC, PK) for ``predict_cross``."""
+    dtc, code = crossing_time(i, X, V, RIDE, CC, fp, GF, GI)
+    tcr = t + dtc
+    tp_, pp, pc, pk, nonlin = scan_pairs(i, t, 0, 0, 0, -1, tcr, X, V, TP, RIDE, R, CNT, CC, HEAD,
+                                         NXT, fp, GF, GI)
+    PT[i] = tp_
+    PP[i] = pp
+    PC[i] = pc
+    PK[i] = -1 if nonlin else pk
+    if tp_ <= tcr:
+        _finish(i, t, tp_, pk, pp, pc, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
+    else:
+        _finish(i, t, tcr, K_CELL, code, 0, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
+
+
+@njit
+def predict_cross(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+                  EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK):
+    """Re-schedule sphere i just after it crossed into a new cell along axis k (upwards if up).
+
+    If i's pair candidate from its last full scan is still valid (the partner has not changed
+    velocity since; or there was none), every pair event with the cells i still neighbours is
+    either that candidate or later than it, so only the new layer of 9 cells is scanned. A stale
+    candidate, or one computed with a riding partner (horizon-limited), forces a full scan.
+    """
+    pk = PK[i]
+    if pk < 0 or RIDE[i] or (pk == K_PAIR and CNT[PP[i]] != PC[i]):
+        predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+                EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+        return
+    dtc, code = crossing_time(i, X, V, RIDE, CC, fp, GF, GI)
+    tcr = t + dtc
+    o = 1 if up else -1
+    tp_, pp, pc, pk2, nonlin = scan_pairs(i, t, o, o, o, k, tcr, X, V, TP, RIDE, R, CNT, CC, HEAD,
+                                          NXT, fp, GF, GI)
+    if nonlin:
+        predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+                EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+        return
+    if tp_ < PT[i]:
+        PT[i] = tp_
+        PP[i] = pp
+        PC[i] = pc
+        PK[i] = pk2
+    if PT[i] <= tcr:
+        _finish(i, t, PT[i], PK[i], PP[i], PC[i], X, V, RIDE, R, CC, fp, ip, GF, GI,
+                EVT, EVK, EVP, EVC, TREE)
+    else:
+        _finish(i, t, tcr, K_CELL, code, 0, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
 
 
 @njit

@@ -26,15 +26,15 @@ from .engine import (C_CELL, C_EVENTS, C_FLOOR, C_LID, C_PP, C_RECHECK, C_RIDE, 
                      C_TC, C_WIN, F_A, F_BETA, F_BW, F_EW, F_G, F_LP0, F_LP1, F_MU, F_MUW, F_OVTOL,
                      F_PHI, F_STORM, F_TC, F_VSTICK, F_W, I_CHECK, I_LAW, I_N, I_NBINS, I_P,
                      I_ROUGH, I_WINDOW, K_CELL, K_FLOOR, K_LID, K_PAIR, K_RECHECK, K_TAKEOFF,
-                     L_FLOOR, L_LID, L_PFN, L_PFT, L_PPN, L_PPT, _book_height, _overlap_check,
-                     advance, cell_coord, link, pos_at, predict, unlink)
+                     L_FLOOR, L_LID, L_PFN, L_PFT, L_PPN, L_PPT, L_VIR, _book_height, _overlap_check,
+                     advance, cell_coord, link, pos_at, predict, predict_cross, unlink)
 from .floor_events import floor_acc, floor_pos, floor_vel
 from .rules import collide_pair, collide_wall, restitution
 
 
 @njit
 def init_calendar(t, X, V, TP, RIDE, R, CNT, CC, CELL, HEAD, NXT, PRV, fp, ip, GF, GI,
-                  EVT, EVK, EVP, EVC, TREE):
+                  EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK):
     """Assign cells, predict every sphere's first event at time t, build the tree."""
     n = ip[I_N]
     HEAD[:] = -1
@@ -46,7 +46,7 @@ def init_calendar(t, X, V, TP, RIDE, R, CNT, CC, CELL, HEAD, NXT, PRV, fp, ip, G
         EVT[i] = np.inf
     tree_build(TREE, EVT, n, ip[I_P])
     for i in range(n):
-        predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
+        predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
 
 
 @njit
@@ -82,7 +82,7 @@ def _storm_diag(t, dt, X, V, TP, RIDE, R, WC, fp, n, bound, diag):
 
 @njit
 def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, HEAD, NXT, PRV,
-               fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, LED, CNTR, DH, DE, WC, diag):
+               fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, LED, CNTR, DH, DE, WC, diag):
     """Process events up to t_end [s]; returns a ``Status`` code (0: reached t_end)."""
     n = ip[I_N]
     p = ip[I_P]
@@ -125,7 +125,7 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 CNTR[C_STALE] += 1
                 advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
                 predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                        EVT, EVK, EVP, EVC, TREE)
+                        EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
                 continue
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             advance(j, t, X, V, TP, RIDE, R, M, fp, LED)
@@ -151,9 +151,10 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             else:
                 vn = abs((V[i, 0] - V[j, 0]) * nx + (V[i, 1] - V[j, 1]) * ny + (V[i, 2] - V[j, 2]) * nz)
                 e = restitution(ip[I_LAW], fp[F_LP0], fp[F_LP1], vn)
-            dn, dtg, gn = collide_pair(i, j, nx, ny, nz, V, W, M, INER, R, e, fp[F_MU], fp[F_BETA],
+            dn, dtg, jn = collide_pair(i, j, nx, ny, nz, V, W, M, INER, R, e, fp[F_MU], fp[F_BETA],
                                        rough and not elastic)
             LED[L_PPN] += dn
+            LED[L_VIR] += d * jn
             LED[L_PPT] += dtg
             if nb > 0:
                 _book_height(X[i, 2] - R[i] * nz, DE, DH, dn + dtg, nb)
@@ -167,9 +168,9 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 diag[1] = i
                 return 3
             predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE)
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
             predict(j, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE)
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
             if check:
                 for q in (i, j):
                     ov = _overlap_check(q, t, X, V, TP, RIDE, R, CC, HEAD, NXT, fp, GF, GI, diag)
@@ -193,8 +194,8 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             CC[i, k] = c
             link(i, CC, CELL, HEAD, NXT, PRV, GI)
             CNTR[C_CELL] += 1
-            predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE)
+            predict_cross(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
         elif kind == K_FLOOR or kind == K_LID:
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             if kind == K_FLOOR:
@@ -236,16 +237,16 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 diag[1] = i
                 return 3
             predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE)
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
         elif kind == K_TAKEOFF:
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             RIDE[i] = 0
             CNT[i] += 1
             CNTR[C_TAKEOFF] += 1
             predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE)
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
         else:  # K_RECHECK or K_NONE with a finite time
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             CNTR[C_RECHECK] += 1
             predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE)
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)

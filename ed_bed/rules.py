@@ -43,7 +43,7 @@ def restitution(law, p0, p1, vn):
 @njit
 def collide_pair(i, j, nx, ny, nz, V, W, M, INER, R, e, mu, beta0, rough):
     """Apply the impulse of a collision of i and j (unit normal n from j to i) in place.
-    Returns (dissipated normal [J], dissipated tangential [J], normal speed |g_n| [m/s])."""
+    Returns (dissipated normal [J], dissipated tangential [J], normal impulse on i, J.n [N s])."""
     gx = V[i, 0] - V[j, 0]
     gy = V[i, 1] - V[j, 1]
     gz = V[i, 2] - V[j, 2]
@@ -98,7 +98,7 @@ def collide_pair(i, j, nx, ny, nz, V, W, M, INER, R, e, mu, beta0, rough):
     V[j, 0] -= jx / mj
     V[j, 1] -= jy / mj
     V[j, 2] -= jz / mj
-    return dn, dt, abs(gn)
+    return dn, dt, jn
 
 
 @njit

@@ -97,6 +97,7 @@ class Ledger:
     stale: int
     rechecks: int
     tc_elastic: int
+    collision_virial: float = 0.0
 
     @property
     def flowed(self) -> float:
@@ -165,7 +166,7 @@ def _grid(scene: Scene, options: Options):
 
 
 _ARRAYS = ("X", "V", "W", "TP", "TL", "RIDE", "R", "M", "INER", "CNT", "CC", "CELL", "HEAD", "NXT",
-           "PRV", "fp", "ip", "GF", "GI", "EVT", "EVK", "EVP", "EVC", "TREE", "LED", "CNTR", "DH",
+           "PRV", "fp", "ip", "GF", "GI", "EVT", "EVK", "EVP", "EVC", "TREE", "PT", "PP", "PC", "PK", "LED", "CNTR", "DH",
            "DE", "WC", "diag", "clock")
 
 
@@ -194,7 +195,8 @@ class Simulation:
         a = self._a
         init_calendar(state.t, a["X"], a["V"], a["TP"], a["RIDE"], a["R"], a["CNT"], a["CC"],
                       a["CELL"], a["HEAD"], a["NXT"], a["PRV"], a["fp"], a["ip"], a["GF"], a["GI"],
-                      a["EVT"], a["EVK"], a["EVP"], a["EVC"], a["TREE"])
+                      a["EVT"], a["EVK"], a["EVP"], a["EVC"], a["TREE"], a["PT"], a["PP"], a["PC"],
+                      a["PK"])
 
     # ------------------------------------------------------------------ packing
     @staticmethod
@@ -253,7 +255,8 @@ class Simulation:
             CELL=np.zeros(n, np.int64), HEAD=-np.ones(ncell, np.int64), NXT=-np.ones(n, np.int64),
             PRV=-np.ones(n, np.int64), fp=fp, ip=ip, GF=GF, GI=GI, EVT=np.full(n, np.inf),
             EVK=np.zeros(n, np.int64), EVP=-np.ones(n, np.int64), EVC=np.zeros(n, np.int64),
-            TREE=-np.ones(2 * p, np.int64), LED=np.zeros(E.NL), CNTR=np.zeros(E.NC, np.int64),
+            TREE=-np.ones(2 * p, np.int64), PT=np.full(n, np.inf), PP=-np.ones(n, np.int64),
+            PC=np.zeros(n, np.int64), PK=np.zeros(n, np.int64), LED=np.zeros(E.NL), CNTR=np.zeros(E.NC, np.int64),
             DH=np.zeros(max(nb, 1)), DE=(np.array(edges, float) if edges is not None else np.zeros(2)),
             WC=np.zeros(n, np.int64), diag=np.zeros(8), clock=np.array([float(state.t), float(state.t)]),
         )
@@ -303,7 +306,7 @@ class Simulation:
         st = run_events(t, a["clock"], a["X"], a["V"], a["W"], a["TP"], a["TL"], a["RIDE"], a["R"],
                         a["M"], a["INER"], a["CNT"], a["CC"], a["CELL"], a["HEAD"], a["NXT"], a["PRV"],
                         a["fp"], a["ip"], a["GF"], a["GI"], a["EVT"], a["EVK"], a["EVP"], a["EVC"],
-                        a["TREE"], a["LED"], a["CNTR"], a["DH"], a["DE"], a["WC"], a["diag"])
+                        a["TREE"], a["PT"], a["PP"], a["PC"], a["PK"], a["LED"], a["CNTR"], a["DH"], a["DE"], a["WC"], a["diag"])
         if st != E.Status.OK:
             self._raise(int(st))
         return int(st)
@@ -376,7 +379,8 @@ class Simulation:
             events=int(c[E.C_EVENTS]), collisions=int(c[E.C_PP]), floor_collisions=int(c[E.C_FLOOR]),
             lid_collisions=int(c[E.C_LID]), cell_crossings=int(c[E.C_CELL]),
             takeoffs=int(c[E.C_TAKEOFF]), riding_entries=int(c[E.C_RIDE]), stale=int(c[E.C_STALE]),
-            rechecks=int(c[E.C_RECHECK]), tc_elastic=int(c[E.C_TC]))
+            rechecks=int(c[E.C_RECHECK]), tc_elastic=int(c[E.C_TC]),
+            collision_virial=float(led[E.L_VIR]))
 
     def state(self) -> State:
         """The engine's state at ``self.t`` (positions wrapped, z from the floor's mean)."""
