@@ -458,9 +458,10 @@ def eta_from_pressure(P, T, d, e=1.0, closure="paper", rtol=1e-13, maxiter=100):
     """
     cl = get_closure(closure)
     P, T = np.broadcast_arrays(np.asarray(P, dtype=float), np.asarray(T, dtype=float))
+    if not (np.all(np.isfinite(P)) and np.all(P >= 0) and np.all(np.isfinite(T))
+            and np.all(T > 0)):
+        raise ValueError("eta_from_pressure needs finite P >= 0 [Pa] and T > 0 [J]")
     q = np.pi * d ** 3 * P / (6.0 * T)
-    if np.any(~np.isfinite(q)) or np.any(q < 0):
-        raise ValueError("eta_from_pressure needs finite P >= 0 and T > 0")
     out = np.zeros_like(q)
     pos = q > 0
     if not np.any(pos):

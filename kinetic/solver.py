@@ -30,13 +30,14 @@ from enum import IntEnum
 import numpy as np
 import pandas as pd
 from scipy.integrate import solve_bvp
+from scipy.interpolate import CubicHermiteSpline
 from scipy.optimize import brentq
 from scipy.special import expit
 
 from .closures import (Closure, DissipationModel, FloorFluxModel, PressureModel,
                        _flux_kernel, eta_from_pressure, get_closure)
 
-__all__ = ["Status", "Bed", "Options", "solve", "sweep", "raise_for_status",
+__all__ = ["Status", "Bed", "Options", "solve", "profile_at", "raise_for_status",
            "KineticError", "NoSteadyStateError", "PlugError", "SolverError", "COLUMNS"]
 
 COLUMNS = ["z", "x", "n", "eta", "T", "P", "J", "gamma"]
@@ -483,7 +484,10 @@ def _plug(model, s, eta, T, z, opts):
 
 
 def _table(model, sol, bed):
-    s, y = sol.x, sol.y
+    return _frame(model, sol.x, sol.y, bed)
+
+
+def _frame(model, s, y, bed):
     d, m, g = bed.d, bed.m, bed.g
     eta, eps, T, h, kt, ghk, D, lk = model.local(s, y[0])
     Js = m * g ** 1.5 * d ** -1.5
@@ -623,8 +627,8 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
         eta_max=float(eta.max()), J_bottom=float(df["J"].iloc[0]),
         z_top=float(df["z"].iloc[-1]), solver_info=info, bvp_status=int(sol.status),
         wall_time=time.perf_counter() - t_start,
-        solution={"s": sol.x.copy(), "y": sol.y.copy(), "inputs": bed.__dict__.copy()}
-        if converged else None,
+        solution={"s": sol.x.copy(), "y": sol.y.copy(), "yp": sol.yp.copy(),
+                  "inputs": bed.__dict__.copy(), "closure": cl} if converged else None,
     )
     df.attrs.update(attrs)
     if strict:
@@ -640,3 +644,20 @@ def raise_for_status(df) -> None:
     cls = {Status.NO_STEADY_STATE: NoSteadyStateError, Status.PLUG: PlugError}.get(
         st, SolverError)
     raise cls(df.attrs.get("message", str(st)), st, dict(df.attrs))
+
+
+def profile_at(df, x) -> pd.DataFrame:
+    """The profile of a converged :func:`solve` result at particle fractions ``x`` in
+    ``[0, 1 - delta]``, from the collocation solution itself (the C1 cubic spline of
+    solve_bvp), not from interpolating the table.  Same columns as the table."""
+    sol = df.attrs.get("solution")
+    if sol is None:
+        raise ValueError("profile_at needs a converged result (attrs['solution'] is None)")
+    x = np.atleast_1d(np.asarray(x, dtype=float))
+    s = -np.log1p(-x)
+    if np.any(s < 0) or np.any(s > sol["s"][-1] * (1 + 1e-12)):
+        raise ValueError(f"x must lie in [0, {-math.expm1(-sol['s'][-1]):.8g}]")
+    bed = Bed(**sol["inputs"])
+    model = _Model(bed, sol["closure"])
+    spl = CubicHermiteSpline(sol["s"], sol["y"], sol["yp"], axis=1)
+    return _frame(model, s, spl(s), bed)
