@@ -16,11 +16,12 @@ from .closures import (CLOSURE_SETS, Closure, DissipationModel, FloorFluxModel, 
                        floor_flux_exact, floor_flux_small, g0_carnahan_starling,
                        g0_lun_savage, g0_torquato, get_closure, pressure)
 from .solver import (COLUMNS, Bed, KineticError, NoSteadyStateError, Options, PlugError,
-                     SolverError, Status, profile_at, raise_for_status, solve)
+                     Solution, SolverError, Status, profile_at, raise_for_status, solve)
 from .sweep import sweep
 
 __all__ = [
-    "solve", "sweep", "profile_at", "Status", "Options", "Bed", "raise_for_status", "COLUMNS",
+    "solve", "sweep", "profile_at", "Status", "Options", "Bed", "Solution",
+    "raise_for_status", "COLUMNS",
     "KineticError", "NoSteadyStateError", "PlugError", "SolverError",
     "Closure", "CLOSURE_SETS", "get_closure", "G0Model", "PressureModel",
     "DissipationModel", "FloorFluxModel",

@@ -37,7 +37,7 @@ from scipy.special import expit
 from .closures import (Closure, DissipationModel, FloorFluxModel, PressureModel,
                        _flux_kernel, eta_from_pressure, get_closure)
 
-__all__ = ["Status", "Bed", "Options", "solve", "profile_at", "raise_for_status",
+__all__ = ["Status", "Bed", "Options", "Solution", "solve", "profile_at", "raise_for_status",
            "KineticError", "NoSteadyStateError", "PlugError", "SolverError", "COLUMNS"]
 
 COLUMNS = ["z", "x", "n", "eta", "T", "P", "J", "gamma"]
@@ -185,6 +185,20 @@ class Options:
             raise ValueError(f"n_initial={self.n_initial!r} must be >= 10")
 
 
+@dataclass(frozen=True, eq=False)
+class Solution:
+    """The collocation solution behind a profile table (``attrs["solution"]``): mesh ``s``
+    (= -ln(1 - x)), unknowns ``y`` = (logit(eta/eta_max), -d ln T/ds, z/d) and their
+    derivatives ``yp``, with the bed and closure.  Compares by identity, so that pandas
+    can compare attrs."""
+
+    s: np.ndarray
+    y: np.ndarray
+    yp: np.ndarray
+    bed: Bed
+    closure: Closure
+
+
 # ------------------------------------------------------------------ the model
 
 _A_K = 24.0 / math.pi + 27.0 / 4.0  # conductivity: 4 G n + (9 pi/8) n G, in eta^2 g units
@@ -245,16 +259,17 @@ class _Model:
         dw = -ghk + w * (1.5 * w - 1.0 - eps * du * (1.0 + lk))
         return np.vstack((du, dw / self.wref, h))
 
-    def floor_flux(self, T0):
+    def floor_flux(self, T0, e_w=None):
         """Dimensionless floor flux at the floor temperature T0 (units m g d)."""
+        ew_in = self.e_w if e_w is None else e_w
         sig = math.sqrt(T0)
         if self.cl.floor_flux is FloorFluxModel.EXACT:
             nu0 = self.Awh / sig
             npts = int(min(8192, max(48, 8.0 * nu0)))
             c = np.cos((np.arange(npts) + 0.5) * (0.5 * math.pi / npts))
-            sym = 0.5 * (_flux_kernel(nu0 * c, self.e_w) + _flux_kernel(-nu0 * c, self.e_w))
+            sym = 0.5 * (_flux_kernel(nu0 * c, ew_in) + _flux_kernel(-nu0 * c, ew_in))
             return self.Nh * sig * float(sym.mean())
-        ew = self.e_w
+        ew = ew_in
         return (self.Nh / (math.sqrt(2.0 * math.pi) * sig)
                 * (2.0 * (1.0 + ew) * self.V2h - (1.0 - ew * ew) * (T0 + 1.5 * self.V2h)))
 
@@ -299,6 +314,8 @@ class _Model:
                 return 50.0  # floor absorbing: T too high
             return math.log(jb) - math.log(max(diss, 1e-300))
 
+        if self.gcoef == 0.0:  # e = 1: only the floor exchanges energy, J_floor(T) = 0
+            mismatch = lambda lt: self.floor_flux(math.exp(lt))  # noqa: E731
         try:
             lt = brentq(mismatch, math.log(1e-10), math.log(1e10), xtol=1e-4)
         except ValueError:
@@ -341,7 +358,8 @@ def _remesh(sol, n):
 
 def _bvp(model, s, y, opts):
     """solve_bvp on unscaled y = (u, w, zeta); the solver sees w / wref."""
-    model.wref = wref = min(1.0, max(float(np.max(np.abs(y[1]))), 1e-8))
+    wmax = float(np.max(np.abs(y[1])))
+    model.wref = wref = min(1.0, wmax) if wmax > 1e-8 else 1.0
     ys = y.copy()
     ys[1] /= wref
     with np.errstate(all="ignore"):
@@ -443,7 +461,8 @@ def _checks(model, sol, opts):
     T0 = float(model.local(np.zeros(1), y0[:1])[2][0])
     jb = model.floor_flux(T0)
     above = model.Nh * math.exp(-S)  # particles above the cut: P(cut) / (m g)
-    ref = abs(jb) if jb != 0 else 1.0
+    # relative to the floor flux, or to its gross gain when gain and loss cancel (e = 1)
+    ref = max(abs(jb), abs(model.floor_flux(T0, e_w=1.0)))
     return {
         "energy": abs(diss - (J[0] - J[-1])) / ref,  # int gamma dz vs J(0) - J(top)
         "energy_floor": abs(diss - jb) / ref,  # int gamma dz vs J_bottom(T0)
@@ -556,9 +575,10 @@ def solve(*, N=None, N_A=None, d, m, e, e_w=1.0, A, f, g=9.81, Lx=None, Ly=None,
     gs = None
     if guess is not None:
         sol_g = guess.attrs.get("solution") if hasattr(guess, "attrs") else guess
-        if not (isinstance(sol_g, dict) and {"s", "y", "inputs"} <= set(sol_g)):
-            raise ValueError("guess must be a result of kinetic.solve (with attrs['solution'])")
-        gs = (sol_g["s"], sol_g["y"], Bed(**sol_g["inputs"]))
+        if not isinstance(sol_g, Solution):
+            raise ValueError("guess must be a converged result of kinetic.solve "
+                             "(attrs['solution'] is a kinetic.Solution)")
+        gs = (sol_g.s, sol_g.y, sol_g.bed)
     attrs = {"inputs": bed.__dict__.copy(), "closure": cl.to_dict(),
              "options": opts.__dict__.copy(), "plug": None}
     return _finish(bed, cl, opts, gs, attrs, t_start, strict)
@@ -627,8 +647,8 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
         eta_max=float(eta.max()), J_bottom=float(df["J"].iloc[0]),
         z_top=float(df["z"].iloc[-1]), solver_info=info, bvp_status=int(sol.status),
         wall_time=time.perf_counter() - t_start,
-        solution={"s": sol.x.copy(), "y": sol.y.copy(), "yp": sol.yp.copy(),
-                  "inputs": bed.__dict__.copy(), "closure": cl} if converged else None,
+        solution=Solution(sol.x.copy(), sol.y.copy(), sol.yp.copy(), bed, cl)
+        if converged else None,
     )
     df.attrs.update(attrs)
     if strict:
@@ -655,9 +675,8 @@ def profile_at(df, x) -> pd.DataFrame:
         raise ValueError("profile_at needs a converged result (attrs['solution'] is None)")
     x = np.atleast_1d(np.asarray(x, dtype=float))
     s = -np.log1p(-x)
-    if np.any(s < 0) or np.any(s > sol["s"][-1] * (1 + 1e-12)):
-        raise ValueError(f"x must lie in [0, {-math.expm1(-sol['s'][-1]):.8g}]")
-    bed = Bed(**sol["inputs"])
-    model = _Model(bed, sol["closure"])
-    spl = CubicHermiteSpline(sol["s"], sol["y"], sol["yp"], axis=1)
-    return _frame(model, s, spl(s), bed)
+    if np.any(s < 0) or np.any(s > sol.s[-1] * (1 + 1e-12)):
+        raise ValueError(f"x must lie in [0, {-math.expm1(-sol.s[-1]):.8g}]")
+    model = _Model(sol.bed, sol.closure)
+    spl = CubicHermiteSpline(sol.s, sol.y, sol.yp, axis=1)
+    return _frame(model, s, spl(s), sol.bed)

@@ -27,7 +27,7 @@ def sweep(A, f, *, N=None, N_A=None, d, m, e, e_w=1.0, g=9.81, Lx=None, Ly=None,
 
     Returns one long table: columns ``case``, ``A`` [m], ``f`` [Hz] and the profile columns
     of :func:`kinetic.solve`; ``attrs["summary"]`` is a DataFrame with one row per case
-    (``A, f, Af, Gamma, status, success, nodes, T_floor, T_top, eta_min, eta_max,
+    (``A, f, Af, Gamma, status`` (the :class:`Status` name), ``success, nodes, T_floor, T_top, eta_min, eta_max,
     J_bottom, energy, mass, wall_time, shared_with, message``) and ``attrs["profiles"]``
     the per-case result tables (with their own attrs).  Drives whose ``A f`` agree to
     ``rtol_af`` share one solve.
@@ -65,6 +65,7 @@ def sweep(A, f, *, N=None, N_A=None, d, m, e, e_w=1.0, g=9.81, Lx=None, Ly=None,
     frames, rows = [], []
     for i, res in enumerate(results):
         fr = res.copy()
+        fr.attrs = {}
         fr.insert(0, "f", f_arr[i])
         fr.insert(0, "A", A_arr[i])
         fr.insert(0, "case", i)
@@ -74,7 +75,7 @@ def sweep(A, f, *, N=None, N_A=None, d, m, e, e_w=1.0, g=9.81, Lx=None, Ly=None,
         rows.append({
             "case": i, "A": A_arr[i], "f": f_arr[i], "Af": af[i],
             "Gamma": (2 * np.pi * f_arr[i]) ** 2 * A_arr[i] / g,
-            "status": at["status"], "success": at["success"], "nodes": at["nodes"],
+            "status": at["status"].name, "success": at["success"], "nodes": at["nodes"],
             "T_floor": at.get("T_floor", np.nan), "T_top": at.get("T_top", np.nan),
             "eta_min": at.get("eta_min", np.nan), "eta_max": at.get("eta_max", np.nan),
             "J_bottom": at.get("J_bottom", np.nan), "energy": rr.get("energy", np.nan),

@@ -92,6 +92,7 @@ def _direct_flux(P0, T0, m, A, f, e_w):
     sig = math.sqrt(T0 / m)
     n0 = P0 / T0
     Aw = 2 * math.pi * A * f
+    scale = n0 * m * (sig + Aw) ** 3  # the flux scale, for an absolute tolerance
 
     def at_phase(theta):
         V = Aw * math.cos(theta)
@@ -101,7 +102,8 @@ def _direct_flux(P0, T0, m, A, f, e_w):
             gain = 0.5 * m * ((V + e_w * c) ** 2 - v ** 2)
             return n0 * c * math.exp(-0.5 * (v / sig) ** 2) / (math.sqrt(2 * math.pi) * sig) * gain
 
-        return quad(integrand, min(V, 0.0) - 14 * sig, V, epsabs=0, epsrel=1e-11, limit=200)[0]
+        return quad(integrand, min(V, 0.0) - 14 * sig, V, epsabs=1e-13 * scale, epsrel=1e-11,
+                    limit=200)[0]
 
     return quad(at_phase, 0, 2 * math.pi, epsabs=0, epsrel=1e-10, limit=200)[0] / (2 * math.pi)
 

@@ -1,0 +1,229 @@
+"""The kinetic boundary-value solver: conservation, cut-off independence, the few-layer
+limit, A f invariance, the paper's bed (plug), named outcomes and bad input."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import simpson
+
+import kinetic
+from kinetic import Status
+
+D, M = 0.012, 9.048e-4
+PAPER = dict(N=1440, Lx=0.08, Ly=0.08, d=D, m=M, e=0.25)
+# a fluidised bed: two layers' worth of fairly elastic grains (Lun et al. closures)
+FLUID = dict(N_A=2.0 / D ** 2, d=D, m=M, e=0.9, A=1e-3, f=50.0, closure="lun")
+
+
+@pytest.fixture(scope="module")
+def fluid():
+    return kinetic.solve(**FLUID)
+
+
+def _fine(df, n=20001):
+    """The profile on a fine grid, uniform in s = -ln(1 - x), from the collocation spline."""
+    S = df.attrs["solution"].s[-1]
+    return kinetic.profile_at(df, -np.expm1(-np.linspace(0.0, S, n)))
+
+
+def test_fluid_case_converges(fluid):
+    a = fluid.attrs
+    assert a["status"] is Status.CONVERGED and a["success"] and a["plug"] is None
+    assert list(fluid.columns[:8]) == kinetic.COLUMNS
+    assert np.all(fluid["T"] > 0) and np.all(np.diff(fluid["z"]) > 0)
+    assert np.all(np.diff(fluid["T"]) < 0)  # T falls with height (paper section 3.2)
+    assert a["eta_max"] < 0.64
+
+
+def test_conservation_after_solving(fluid):
+    # Integrated independently of the package's own checks: Simpson in z over the
+    # collocation spline sampled finely.  tol = 1e-6 leaves both within 1e-6 relative.
+    p = _fine(fluid)
+    a = fluid.attrs
+    NA, delta = a["inputs"]["N_A"], a["options"]["delta"]
+    assert a["residuals"]["energy"] < 1e-6 and a["residuals"]["mass"] < 1e-6
+    diss = simpson(p["gamma"].to_numpy(), x=p["z"].to_numpy())
+    assert diss == pytest.approx(a["J_bottom"], rel=1e-6)
+    # particles above the cut x = 1 - delta: delta N_A (= P(cut) / (m g))
+    mass = simpson(p["n"].to_numpy(), x=p["z"].to_numpy()) + delta * NA
+    assert mass == pytest.approx(NA, rel=1e-6)
+    # hydrostatics: P(0) = m g N_A
+    assert p["P"].iloc[0] == pytest.approx(M * 9.81 * NA, rel=1e-14)
+
+
+def test_top_cutoff_independence():
+    # The free top is a regular point in s: the cut at x = 1 - delta changes the profile by
+    # O(delta^2) in J; compared at the same x on [0, 1 - 1e-4], beyond solver noise
+    # (tol = 1e-8 so that discretisation stays below 1e-7) nothing may move by 1e-6.
+    x = np.linspace(0.0, 1 - 1e-4, 301)
+    prof = {dl: kinetic.profile_at(kinetic.solve(**FLUID, delta=dl, tol=1e-8), x)
+            for dl in (1e-4, 1e-5, 1e-6)}
+    ref = prof[1e-6]
+    for dl in (1e-4, 1e-5):
+        p = prof[dl]
+        assert np.max(np.abs(p["T"] / ref["T"] - 1)) < 1e-6
+        assert np.max(np.abs(p["eta"] / ref["eta"] - 1)) < 1e-6
+        assert np.max(np.abs(p["J"] - ref["J"])) < 1e-6 * ref["J"].iloc[0]
+        assert np.max(np.abs(p["z"] - ref["z"])) < 1e-6 * ref["z"].iloc[-1]
+
+
+def test_few_layer_nearly_elastic_limit():
+    # As N_A d^2 -> 0 (dilute closures, Lun dissipation, small-amplitude floor) the bed is
+    # isothermal at T* = 2 sqrt(2) m <V^2> / (pi (1 - e^2) N_A d^2), with a barometric eta.
+    # Derivation: floor input sqrt(2/pi) m g N_A 2<V^2>/sqrt(T/m) = total dilute dissipation
+    # over the barometric profile, integral of 2 sqrt(pi)(1-e^2) n^2 d^2 T^1.5/sqrt(m) dz =
+    # sqrt(pi)(1-e^2) d^2 N_A^2 g sqrt(m T).  The formula is right as stated.  The
+    # deviation comes from conduction across the layer: relative (1 - e^2)(N_A d^2)^2 times
+    # O(1), so it falls ~25-fold per five-fold step in depth.
+    e, A, f, g = 0.9, 1e-3, 50.0, 9.81
+    V2 = 0.5 * (2 * math.pi * A * f) ** 2
+    devT, devn = [], []
+    for depth in (0.5, 0.1, 0.02):
+        NA = depth / D ** 2
+        df = kinetic.solve(N_A=NA, d=D, m=M, e=e, A=A, f=f, closure="dilute")
+        assert df.attrs["status"] is Status.CONVERGED
+        Tlim = 2 * math.sqrt(2) * M * V2 / (math.pi * (1 - e ** 2) * depth)
+        ell = Tlim / (M * g)
+        z, n = df["z"].to_numpy(), df["n"].to_numpy()
+        low = z < 5 * ell  # where 99.3% of the particles are
+        devT.append(np.max(np.abs(df["T"] / Tlim - 1)))
+        devn.append(np.max(np.abs(n[low] / (NA / ell * np.exp(-z[low] / ell)) - 1)))
+    assert devT[-1] < 1e-4 and devn[-1] < 1e-3
+    for dev in (devT, devn):
+        assert dev[0] > 10 * dev[1] > 100 * dev[2]  # steadily, about (N_A d^2)^2
+
+
+def test_af_invariance():
+    # A and f enter only through the floor velocity A omega (paper section 3.2)
+    a = kinetic.solve(**{**FLUID, "A": 1e-3, "f": 50.0})
+    b = kinetic.solve(**{**FLUID, "A": 2.5e-3, "f": 20.0})
+    for col in ("z", "T", "eta", "J", "gamma"):
+        np.testing.assert_allclose(a[col], b[col], rtol=1e-9)
+
+
+@pytest.mark.parametrize("f", [10.0, 20.0, 70.0, 100.0])
+def test_paper_bed_paper_closures_is_a_plug(f):
+    # The literal model (CS g0, (1-e), e = 0.25, N_A d^2 = 32.4): a thin agitated layer at
+    # the floor under a frozen plug whose eta runs past any sphere packing (0.7405) toward
+    # CS's limit 1, with T collapsing by ~15 orders of magnitude.  Named outcome, diagnosed.
+    df = kinetic.solve(**PAPER, A=1e-3, f=f, closure="paper")
+    a = df.attrs
+    assert a["status"] is Status.PLUG and not a["success"]
+    p = a["plug"]
+    assert p["eta_max"] > 0.99 and p["T_ratio"] < 1e-10 and p["frozen_fraction"] > 0.5
+    assert 0 < p["z_collapse"] < 0.1  # within a few diameters of the floor
+    assert "plug" in a["message"] and "z =" in a["message"]
+    # the model's plug is itself a converged solution, conserving energy and mass
+    assert a["converged"] and a["residuals"]["energy"] < 1e-6 and a["residuals"]["mass"] < 1e-6
+    with pytest.raises(kinetic.PlugError, match="plug"):
+        kinetic.raise_for_status(df)
+
+
+@pytest.mark.parametrize("closure", ["dense", "lun"])
+def test_paper_bed_dense_closures(closure):
+    # A g0 diverging at random close packing bounds eta below 0.64 and solve_bvp converges
+    # (reported: converged profile, conservation to 1e-6).  But the plug is physics, not a
+    # CS artefact: in a dense bed the conduction length d sqrt(M / (9 (1 - e))) ~ 0.5 d
+    # (0.6 d with Lun's (1 - e^2)) does not depend on g0, so T still collapses over the
+    # 28 layers, and the result is diagnosed as a plug at eta -> eta_c.
+    for f in (10.0, 100.0):
+        df = kinetic.solve(**PAPER, A=1e-3, f=f, closure=closure)
+        a = df.attrs
+        assert a["converged"] and a["nodes"] > 0
+        assert a["residuals"]["energy"] < 1e-6 and a["residuals"]["mass"] < 1e-6
+        assert a["eta_max"] < 0.64 and a["eta_min"] > 0.4
+        assert a["status"] is Status.PLUG and a["plug"]["T_ratio"] < 1e-10
+        assert np.all(np.diff(df["T"]) <= 0)
+
+
+def test_dense_closure_fluid_bed_converges():
+    df = kinetic.solve(**{**FLUID, "closure": "dense"})
+    assert df.attrs["status"] is Status.CONVERGED
+    assert df.attrs["eta_max"] < 0.64
+
+
+def test_no_steady_state_elastic():
+    df = kinetic.solve(**{**FLUID, "e": 1.0, "e_w": 1.0})
+    assert df.attrs["status"] is Status.NO_STEADY_STATE and len(df) == 0
+    assert "nothing dissipates" in df.attrs["message"]
+    with pytest.raises(kinetic.NoSteadyStateError):
+        kinetic.solve(**{**FLUID, "e": 1.0}, strict=True)
+    rest = kinetic.solve(**{**FLUID, "A": 0.0})
+    assert rest.attrs["status"] is Status.NO_STEADY_STATE
+
+
+def test_elastic_grains_inelastic_floor_isothermal():
+    # e = 1, e_w < 1: only the floor exchanges energy; steady state where its flux vanishes:
+    # 2(1+e_w)<V^2> = (1-e_w^2)(T/m + 1.5<V^2>) (small-amplitude form) -> isothermal T*.
+    ew = 0.8
+    df = kinetic.solve(N_A=0.5 / D ** 2, d=D, m=M, e=1.0, e_w=ew, A=1e-3, f=50.0,
+                       closure="dilute")
+    assert df.attrs["status"] is Status.CONVERGED
+    V2 = 0.5 * (2 * math.pi * 1e-3 * 50.0) ** 2
+    Tstar = M * (2 * V2 / (1 - ew) - 1.5 * V2)
+    np.testing.assert_allclose(df["T"], Tstar, rtol=1e-6)
+
+
+def test_solver_failure_is_named():
+    df = kinetic.solve(**FLUID, max_nodes=12)
+    a = df.attrs
+    assert a["status"] is Status.MAX_NODES and not a["success"]
+    assert "max_nodes" in a["message"]
+    with pytest.raises(kinetic.SolverError, match="max_nodes"):
+        kinetic.raise_for_status(df)
+
+
+def test_guess_reuse(fluid):
+    again = kinetic.solve(**{**FLUID, "A": 1.05e-3}, guess=fluid)
+    assert again.attrs["status"] is Status.CONVERGED
+    assert again.attrs["solver_info"]["guess"] == "previous solution"
+    assert again.attrs["T_floor"] > fluid.attrs["T_floor"]
+
+
+def test_sweep():
+    A = np.array([1e-3, 2e-3, 1e-3, 0.5e-3])
+    f = np.array([50.0, 25.0, 60.0, 100.0])
+    out = kinetic.sweep(A, f, **{k: v for k, v in FLUID.items() if k not in ("A", "f")})
+    summ = out.attrs["summary"]
+    assert len(summ) == 4 and set(out["case"]) == {0, 1, 2, 3}
+    assert list(summ["status"]) == ["CONVERGED"] * 4
+    # (1 mm, 50 Hz), (2 mm, 25 Hz), (0.5 mm, 100 Hz) share one A f: one solve
+    assert (summ["shared_with"] >= 0).sum() == 2
+    assert summ.loc[2, "T_floor"] > summ.loc[0, "T_floor"]
+    one = kinetic.solve(**{**FLUID, "A": 1e-3, "f": 60.0})
+    # a different mesh (continued from the previous drive): agreement to discretisation
+    # error, about tol = 1e-6, checked at 1e-5 on a common grid
+    x = np.linspace(0, 0.999, 200)
+    np.testing.assert_allclose(kinetic.profile_at(out.attrs["profiles"][2], x)["T"],
+                               kinetic.profile_at(one, x)["T"], rtol=1e-5)
+    assert out[out.case == 2]["T"].iloc[0] == pytest.approx(one["T"].iloc[0], rel=1e-5)
+
+
+@pytest.mark.parametrize("field, value, match", [
+    ("d", 0.0, "d=0.0 must be > 0"), ("d", -1.0, "d="), ("m", 0.0, "m="),
+    ("N", 0, "N="), ("N", -5, "N="), ("N_A", -1.0, "N_A="),
+    ("e", 1.5, r"e=1.5 must lie in \[0, 1\]"), ("e", -0.1, "e="),
+    ("e_w", 2.0, "e_w="), ("A", -1e-3, "A=.* >= 0"), ("f", -1.0, "f=.* >= 0"),
+    ("d", float("nan"), "d="), ("g", 0.0, "g="),
+])
+def test_bad_input(field, value, match):
+    kw = dict(N=1440, Lx=0.08, Ly=0.08, d=D, m=M, e=0.25, A=1e-3, f=50.0)
+    if field == "N_A":
+        kw.pop("N"); kw.pop("Lx"); kw.pop("Ly")
+    kw[field] = value
+    with pytest.raises(ValueError, match=match):
+        kinetic.solve(**kw)
+
+
+def test_bad_input_other():
+    with pytest.raises(ValueError, match="N_A"):
+        kinetic.solve(d=D, m=M, e=0.5, A=1e-3, f=10.0)
+    with pytest.raises(ValueError, match="Lx"):
+        kinetic.solve(N=100, d=D, m=M, e=0.5, A=1e-3, f=10.0)
+    with pytest.raises(ValueError, match="closure"):
+        kinetic.solve(**FLUID | {"closure": "nope"})
+    with pytest.raises(ValueError, match="delta"):
+        kinetic.solve(**FLUID, delta=0.5)
+    with pytest.raises(ValueError, match="f="):
+        kinetic.sweep([1e-3, 1e-3], [10.0, -1.0], N_A=1e4, d=D, m=M, e=0.5)
