@@ -268,7 +268,9 @@ class Options:
     below it, while the floor pushes (s'' >= -g), puts the sphere in the riding state;
     None = 1e-4 sqrt(g d). check_overlap: verify after every collision that no pair overlaps
     by more than overlap_tolerance (a fraction of the contact distance); raises ``OverlapError``.
-    capacity: cells of the cell grid at most (None = automatic).
+    capacity: cells of the cell grid at most (None = automatic). trace: capacity of the event
+    trace (pair, floor, lid and take-off events with time and the velocity after; 0 = off);
+    events beyond it are counted as lost, never written out of bounds.
     """
 
     tc: Optional[float] = None
@@ -279,6 +281,7 @@ class Options:
     check_overlap: bool = False
     overlap_tolerance: float = 1e-9
     capacity: Optional[int] = None
+    trace: int = 0
 
     def __post_init__(self):
         if self.tc is not None and not (math.isfinite(self.tc) and self.tc >= 0):
@@ -299,6 +302,8 @@ class Options:
             raise _bad("Options.sticking_threshold", self.sticking_threshold, ">= 0 [m/s] or None")
         if not (self.overlap_tolerance > 0):
             raise _bad("Options.overlap_tolerance", self.overlap_tolerance, "> 0")
+        if not (int(self.trace) >= 0):
+            raise _bad("Options.trace", self.trace, ">= 0 events")
         if self.capacity is not None and not (int(self.capacity) >= 1):
             raise _bad("Options.capacity", self.capacity, ">= 1 cell or None")
 

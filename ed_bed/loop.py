@@ -22,7 +22,7 @@ import numpy as np
 
 from ._jit import njit
 from .calendar import tree_build, tree_min
-from .engine import (C_CELL, C_EVENTS, C_FLOOR, C_LID, C_PP, C_RECHECK, C_RIDE, C_STALE, C_TAKEOFF,
+from .engine import (C_TRACE, C_TRACE_LOST, C_CELL, C_EVENTS, C_FLOOR, C_LID, C_PP, C_RECHECK, C_RIDE, C_STALE, C_TAKEOFF,
                      C_TC, C_WIN, F_A, F_BETA, F_BW, F_EW, F_G, F_LP0, F_LP1, F_MU, F_MUW, F_OVTOL,
                      F_PHI, F_STORM, F_TC, F_VSTICK, F_W, I_CHECK, I_LAW, I_N, I_NBINS, I_P,
                      I_ROUGH, I_WINDOW, K_CELL, K_FLOOR, K_LID, K_PAIR, K_RECHECK, K_TAKEOFF,
@@ -81,8 +81,27 @@ def _storm_diag(t, dt, X, V, TP, RIDE, R, WC, fp, n, bound, diag):
 
 
 @njit
+def _trace(kind, i, j, t, X, V, RIDE, TRF, TRI, CNTR):
+    """Record an executed event in the fixed-capacity trace; count what does not fit."""
+    k = CNTR[C_TRACE]
+    if k < TRF.shape[0]:
+        TRF[k, 0] = t
+        TRF[k, 1] = X[i, 2]
+        TRF[k, 2] = V[i, 0]
+        TRF[k, 3] = V[i, 1]
+        TRF[k, 4] = V[i, 2]
+        TRI[k, 0] = kind
+        TRI[k, 1] = i
+        TRI[k, 2] = j
+        TRI[k, 3] = RIDE[i]
+        CNTR[C_TRACE] = k + 1
+    else:
+        CNTR[C_TRACE_LOST] += 1
+
+
+@njit
 def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, HEAD, NXT, PRV,
-               fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, LED, CNTR, DH, DE, WC, diag):
+               fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, LED, CNTR, DH, DE, WC, diag, TRF, TRI):
     """Process events up to t_end [s]; returns a ``Status`` code (0: reached t_end)."""
     n = ip[I_N]
     p = ip[I_P]
@@ -96,6 +115,7 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
     window = ip[I_WINDOW]
     bound = fp[F_STORM]
     check = ip[I_CHECK] != 0
+    tracing = TRF.shape[0] > 0
     while True:
         i = tree_min(TREE)
         t = EVT[i]
@@ -163,6 +183,8 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             CNT[i] += 1
             CNT[j] += 1
             CNTR[C_PP] += 1
+            if tracing:
+                _trace(K_PAIR, i, j, t, X, V, RIDE, TRF, TRI, CNTR)
             if not (math.isfinite(V[i, 0] + V[i, 1] + V[i, 2] + V[j, 0] + V[j, 1] + V[j, 2])):
                 diag[0] = t
                 diag[1] = i
@@ -232,6 +254,8 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             if nb > 0:
                 _book_height(zc, DE, DH, dn + dtg, nb)
             CNT[i] += 1
+            if tracing:
+                _trace(kind, i, -1, t, X, V, RIDE, TRF, TRI, CNTR)
             if not math.isfinite(V[i, 2]):
                 diag[0] = t
                 diag[1] = i
@@ -243,6 +267,8 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             RIDE[i] = 0
             CNT[i] += 1
             CNTR[C_TAKEOFF] += 1
+            if tracing:
+                _trace(K_TAKEOFF, i, -1, t, X, V, RIDE, TRF, TRI, CNTR)
             predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
                     EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
         else:  # K_RECHECK or K_NONE with a finite time

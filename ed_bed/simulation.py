@@ -167,7 +167,7 @@ def _grid(scene: Scene, options: Options):
 
 _ARRAYS = ("X", "V", "W", "TP", "TL", "RIDE", "R", "M", "INER", "CNT", "CC", "CELL", "HEAD", "NXT",
            "PRV", "fp", "ip", "GF", "GI", "EVT", "EVK", "EVP", "EVC", "TREE", "PT", "PP", "PC", "PK", "LED", "CNTR", "DH",
-           "DE", "WC", "diag", "clock")
+           "DE", "WC", "diag", "clock", "TRF", "TRI")
 
 
 class Simulation:
@@ -258,7 +258,8 @@ class Simulation:
             TREE=-np.ones(2 * p, np.int64), PT=np.full(n, np.inf), PP=-np.ones(n, np.int64),
             PC=np.zeros(n, np.int64), PK=np.zeros(n, np.int64), LED=np.zeros(E.NL), CNTR=np.zeros(E.NC, np.int64),
             DH=np.zeros(max(nb, 1)), DE=(np.array(edges, float) if edges is not None else np.zeros(2)),
-            WC=np.zeros(n, np.int64), diag=np.zeros(8), clock=np.array([float(state.t), float(state.t)]),
+            WC=np.zeros(n, np.int64), diag=np.zeros(8),
+            TRF=np.zeros((int(options.trace), 5)), TRI=np.zeros((int(options.trace), 4), np.int64), clock=np.array([float(state.t), float(state.t)]),
         )
         if fl is not None:
             # riding spheres sit exactly on the floor
@@ -306,7 +307,8 @@ class Simulation:
         st = run_events(t, a["clock"], a["X"], a["V"], a["W"], a["TP"], a["TL"], a["RIDE"], a["R"],
                         a["M"], a["INER"], a["CNT"], a["CC"], a["CELL"], a["HEAD"], a["NXT"], a["PRV"],
                         a["fp"], a["ip"], a["GF"], a["GI"], a["EVT"], a["EVK"], a["EVP"], a["EVC"],
-                        a["TREE"], a["PT"], a["PP"], a["PC"], a["PK"], a["LED"], a["CNTR"], a["DH"], a["DE"], a["WC"], a["diag"])
+                        a["TREE"], a["PT"], a["PP"], a["PC"], a["PK"], a["LED"], a["CNTR"], a["DH"], a["DE"], a["WC"], a["diag"],
+                        a["TRF"], a["TRI"])
         if st != E.Status.OK:
             self._raise(int(st))
         return int(st)
@@ -391,6 +393,18 @@ class Simulation:
     def tc(self) -> float:
         """The TC time in use [s]."""
         return float(self._a["fp"][E.F_TC])
+
+    def trace(self) -> dict:
+        """The event trace (Options.trace > 0): arrays ``t`` [s], ``kind`` (EventKind), ``i``,
+        ``j`` (-1 for walls), ``z`` [m] and ``v`` (n, 3) [m/s] of sphere i just after the event,
+        ``riding`` (i rides the floor afterwards); ``lost``: events that did not fit."""
+        a = self._a
+        k = int(a["CNTR"][E.C_TRACE])
+        f = a["TRF"][:k]
+        g = a["TRI"][:k]
+        return dict(t=f[:, 0].copy(), z=f[:, 1].copy(), v=f[:, 2:5].copy(), kind=g[:, 0].copy(),
+                    i=g[:, 1].copy(), j=g[:, 2].copy(), riding=g[:, 3].astype(bool),
+                    lost=int(a["CNTR"][E.C_TRACE_LOST]))
 
     # ------------------------------------------------------------------ persistence
     def save(self, path) -> None:
