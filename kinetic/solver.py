@@ -322,6 +322,51 @@ class _Model:
             lt = math.log(max(self.V2h, 1e-6))
         return self.from_T(s, np.full_like(s, math.exp(lt)))
 
+    def w_local(self, s, u):
+        """Quasi-steady w: the root of the w equation with dw/ds = 0,
+        (1.5 - c) w^2 - (1 - c) w - gamma h^2/(k T) = 0, c = eps (1 + lk) / D: the local
+        decay rate of T in a deep, conduction-dissipation balanced bed."""
+        eta, eps, T, h, kt, ghk, D, lk = self.local(s, u)
+        c = eps * (1.0 + lk) / D
+        a = np.maximum(1.5 - c, 0.05)
+        b = 1.0 - c
+        return (b + np.sqrt(b * b + 4.0 * a * ghk)) / (2.0 * a)
+
+    def guess_quasi_steady(self, s):
+        """Plug-type guess: T decays at the local quasi-steady rate from a floor temperature
+        that satisfies the floor condition (u integrated from the floor with solve_ivp)."""
+        def floor_mismatch(u0):
+            ua = np.array([u0])
+            eta, eps, T, h, kt, ghk, D, lk = self.local(np.zeros(1), ua)
+            wb = self.floor_flux(float(T[0])) * h[0] / (kt[0] * T[0] ** 1.5)
+            return math.log(max(wb, 1e-300)) - math.log(float(self.w_local(np.zeros(1), ua)[0]))
+
+        try:
+            u0 = brentq(floor_mismatch, -30.0, 60.0, xtol=1e-8)
+        except ValueError:
+            return None
+
+        # Picard iteration of du/ds = (w_local - 1)/D on the mesh (cumulative trapezoid),
+        # vectorised; a guess needs no more than a few digits
+        u = np.full_like(s, u0)
+        ds = np.diff(s)
+        for _ in range(60):
+            D = self.local(s, u)[6]
+            rate = (self.w_local(s, u) - 1.0) / D
+            un = u0 + np.concatenate(([0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * ds)))
+            un = np.clip(un, -700.0, 700.0)
+            if np.max(np.abs(un - u)) < 1e-3 * (1.0 + np.max(np.abs(un))):
+                u = un
+                break
+            u = un
+        if not np.all(np.isfinite(u)):
+            return None
+        w = self.w_local(s, u)
+        w[-1] = 0.0
+        h = self.local(s, u)[3]
+        z = np.concatenate(([0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(s))))
+        return np.vstack((u, w, z))
+
     def map_guess(self, other: "_Model", s, y):
         """A solution y of ``other`` (another depth or drive) as a guess for this model:
         keep T(s) and w(s), recompute u and zeta."""
@@ -388,10 +433,25 @@ def _solve_core(bed, cl, opts, guess=None):
             if sol.status == 0:
                 return model, sol, info
     s = _initial_mesh(S, opts.n_initial)
-    sol = _bvp(model, s, model.guess(s), opts)
-    info["attempts"] += 1
-    info["guess"] = "isothermal"
-    if sol.status == 0 or not opts.continuation:
+    y_iso = model.guess(s)
+    # optical depth of the isothermal guess: how many e-folds T would lose at the local
+    # conduction-dissipation rate; a deep one means a plug-type profile
+    tau = float(np.trapezoid(model.w_local(s, y_iso[0]), s))
+    info["optical_depth"] = tau
+    order = ["quasi-steady", "isothermal"] if tau > 5.0 else ["isothermal", "quasi-steady"]
+    sol = None
+    for name in order:
+        y = y_iso if name == "isothermal" else model.guess_quasi_steady(s)
+        if y is None or not np.all(np.isfinite(y)):
+            continue
+        trial = _bvp(model, s, y, opts)
+        info["attempts"] += 1
+        if sol is None or trial.status == 0:
+            sol = trial
+            info["guess"] = name
+        if trial.status == 0:
+            return model, sol, info
+    if not opts.continuation:
         return model, sol, info
     # continuation in depth, from a shallow bed (nearly isothermal) to the target
     target = model.Nh
