@@ -387,18 +387,20 @@ def _initial_mesh(S, n):
 
 
 def _remesh(sol, n):
-    """A mesh of n nodes equidistributing the arc length of the solution (each component
-    scaled by its range) plus a uniform part; solve_bvp never removes nodes, so
-    continuation would otherwise accumulate them."""
-    s, yp = sol.x, sol.yp
+    """A mesh of about n nodes equidistributing the arc length of the solution (each
+    component scaled by its range) plus a uniform part, with the solution on it.  solve_bvp
+    never removes nodes, so continuation would otherwise accumulate them.  ``sol`` is a
+    solve_bvp result or a :class:`Solution`."""
+    s = sol.x if hasattr(sol, "x") else sol.s
+    y, yp = sol.y, sol.yp
     if len(s) <= n:
-        return s, sol.y
-    rng = np.ptp(sol.y, axis=1) + 1e-30
+        return s, y
+    rng = np.ptp(y, axis=1) + 1e-30
     mon = 1.0 / (s[-1] - s[0]) + np.sqrt(np.sum((yp / rng[:, None]) ** 2, axis=0))
     cum = np.concatenate(([0.0], np.cumsum(0.5 * (mon[1:] + mon[:-1]) * np.diff(s))))
     snew = np.interp(np.linspace(0.0, cum[-1], n), cum, s)
     snew = np.unique(np.concatenate((snew, [s[0], s[-1]])))
-    return snew, sol.sol(snew)
+    return snew, CubicHermiteSpline(s, y, yp, axis=1)(snew)
 
 
 def _bvp(model, s, y, opts):
@@ -422,11 +424,11 @@ def _solve_core(bed, cl, opts, guess=None):
     model = _Model(bed, cl)
     info = {"continuation_steps": 0, "attempts": 0, "guess": "isothermal"}
     if guess is not None:
-        gs, gy, gbed = guess
-        s = np.asarray(gs, float)
-        if abs(s[-1] - S) < 1e-12:
-            other = _Model(gbed, cl)
-            y = gy if gbed.depth == bed.depth else model.map_guess(other, s, gy)
+        gsol = guess
+        if abs(gsol.s[-1] - S) < 1e-12:
+            s, gy = _remesh(gsol, 4 * opts.n_initial)
+            other = _Model(gsol.bed, cl)
+            y = gy if gsol.bed.depth == bed.depth else model.map_guess(other, s, gy)
             sol = _bvp(model, s, y, opts)
             info["attempts"] += 1
             info["guess"] = "previous solution"
@@ -638,7 +640,7 @@ def solve(*, N=None, N_A=None, d, m, e, e_w=1.0, A, f, g=9.81, Lx=None, Ly=None,
         if not isinstance(sol_g, Solution):
             raise ValueError("guess must be a converged result of kinetic.solve "
                              "(attrs['solution'] is a kinetic.Solution)")
-        gs = (sol_g.s, sol_g.y, sol_g.bed)
+        gs = sol_g
     attrs = {"inputs": bed.__dict__.copy(), "closure": cl.to_dict(),
              "options": opts.__dict__.copy(), "plug": None}
     return _finish(bed, cl, opts, gs, attrs, t_start, strict)
