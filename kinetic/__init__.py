@@ -11,7 +11,7 @@ Stands alone: numpy, scipy and pandas only.
 <Status.PLUG: 1>
 """
 
-from .closures import (CLOSURE_SETS, Closure, DissipationModel, FloorFluxModel, G0Model,
+from .closures import (CLOSURE_SETS, LIMIT_SETS, Closure, DissipationModel, FloorFluxModel, G0Model,
                        PressureModel, conductivity, dissipation, eta_from_pressure,
                        floor_flux_exact, floor_flux_small, g0_carnahan_starling,
                        g0_lun_savage, g0_torquato, get_closure, pressure)
@@ -23,7 +23,7 @@ __all__ = [
     "solve", "sweep", "profile_at", "Status", "Options", "Bed", "Solution",
     "raise_for_status", "COLUMNS",
     "KineticError", "NoSteadyStateError", "PlugError", "SolverError",
-    "Closure", "CLOSURE_SETS", "get_closure", "G0Model", "PressureModel",
+    "Closure", "CLOSURE_SETS", "LIMIT_SETS", "get_closure", "G0Model", "PressureModel",
     "DissipationModel", "FloorFluxModel",
     "g0_carnahan_starling", "g0_lun_savage", "g0_torquato", "pressure", "conductivity",
     "dissipation", "floor_flux_small", "floor_flux_exact", "eta_from_pressure",

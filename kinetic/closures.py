@@ -27,7 +27,7 @@ the floor flux.  Named sets (``CLOSURE_SETS``, see :func:`get_closure`):
     the consistent Lun et al. (1984) set: Lun-Savage ``g0``, inelastic pressure
     ``Z = 1 + 2 (1 + e) G``, dissipation with ``(12/sqrt(pi)) (1 - e^2)``, exact
     phase-averaged floor flux.
-``dilute``
+``dilute`` (in :data:`LIMIT_SETS`, not in ``CLOSURE_SETS``: for shallow beds only)
     the low-density limit used for the few-layer test: ``g0 = 1``, ideal-gas pressure
     ``P = n T``, Lun dissipation ``(1 - e^2)``, small-amplitude floor flux.  The
     conductivity keeps eq. 19 with ``G = eta`` (its dilute limit is (75/64) d^-2 sqrt(T/(pi m))).
@@ -46,7 +46,7 @@ from scipy.special import expit, ndtr
 
 __all__ = [
     "G0Model", "PressureModel", "DissipationModel", "FloorFluxModel", "Closure",
-    "CLOSURE_SETS", "get_closure",
+    "CLOSURE_SETS", "LIMIT_SETS", "get_closure",
     "g0_carnahan_starling", "g0_lun_savage", "g0_torquato",
     "pressure", "conductivity", "dissipation",
     "floor_flux_small", "floor_flux_exact", "eta_from_pressure",
@@ -283,19 +283,28 @@ CLOSURE_SETS: dict[str, Closure] = {
     "lun": Closure("lun", "lun_savage", "inelastic", "lun", "exact",
                    description="Lun et al. 1984: Lun-Savage g0, Z = 1 + 2(1+e)G, (1-e^2), "
                                "exact floor flux"),
+}
+
+LIMIT_SETS: dict[str, Closure] = {
     "dilute": Closure("dilute", "one", "ideal", "lun", "small_amplitude", eta_jam=1.0,
                       description="dilute limit: g0 = 1, P = nT, (1-e^2), small-amplitude floor"),
 }
+"""Closure sets for limits and checks only (not in :data:`CLOSURE_SETS`): the ideal gas of
+``dilute`` has no excluded volume, so in a deep bed it compresses without bound."""
 
 
 def get_closure(closure) -> Closure:
     """A :class:`Closure` from a set name (``CLOSURE_SETS``) or a Closure itself."""
     if isinstance(closure, Closure):
         return closure
-    if isinstance(closure, str) and closure.lower() in CLOSURE_SETS:
-        return CLOSURE_SETS[closure.lower()]
+    if isinstance(closure, str):
+        key = closure.lower()
+        if key in CLOSURE_SETS:
+            return CLOSURE_SETS[key]
+        if key in LIMIT_SETS:
+            return LIMIT_SETS[key]
     raise ValueError(f"closure={closure!r} is not a Closure nor one of the named sets "
-                     f"{sorted(CLOSURE_SETS)}")
+                     f"{sorted(CLOSURE_SETS) + sorted(LIMIT_SETS)}")
 
 
 def _eps_accurate(closure: Closure, eta):

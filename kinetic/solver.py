@@ -9,15 +9,34 @@ The model (paper section 2.2 as corrected in ``PAPER_NOTES.md``)::
 Coordinates.  With ``x = N(z)/N_A`` (the fraction of particles below a level) hydrostatics
 and mass integrate exactly, ``P = m g N_A (1 - x)``.  We use its logarithmic stretch
 ``s = -ln(1 - x)`` on ``[0, S]``, ``S = -ln(delta)``: in ``s`` the free top is a regular
-point where the profile relaxes to the barometric one, ``z(s)`` grows linearly (it is
-log-singular in ``x``), so ``z`` is solved for together with ``T`` and ``J`` and the
+point where the profile relaxes to the barometric one and ``z(s)`` grows linearly (it is
+log-singular in ``x``), so ``z`` is solved for together with the rest, and the
 conservation checks after solving are genuine integrals over ``z``.
 
-Unknowns (dimensionless: lengths in d, energies in m g d, fluxes in m g^(3/2) d^(-3/2)):
-``u = logit(eta / eta_max)``, ``j = J / J_ref`` and ``zeta = z / d``.  Taking the volume
-fraction (not T) as unknown makes the equation of state explicit,
-``T = pi d^3 P / (6 eta Z(eta))``: no inversion inside the solver loop, and the logit keeps
-both the dilute top (``eta -> 0``) and a jammed plug (``eta -> eta_max``) well resolved.
+Unknowns (dimensionless: lengths in d, energies in m g d, pressures in m g / d^2, fluxes
+in m g^(3/2) d^(-3/2)): ``u = logit(eta / eta_max)``, ``w = -d ln T / ds = J h / (k T)``
+and ``zeta = z / d`` (``h = dzeta/ds``).  Why these:
+
+- the volume fraction as unknown makes the equation of state explicit,
+  ``T = pi d^3 P / (6 eta Z(eta))``: no inversion inside the solver loop; the logit
+  resolves both the dilute top (``eta -> 0``) and a jammed plug (``eta -> eta_max``);
+- ``w``, the logarithmic temperature gradient, stays of order one where T collapses by
+  twenty orders of magnitude in a plug (J itself would fall below any absolute
+  tolerance there and the solver could not converge);
+- the powers of T cancel analytically in ``gamma h^2 / (k T)``, so nothing under- or
+  overflows.
+
+The equations: ``du/ds = (w - 1)/D`` with ``D = d ln(eta Z)/du``;
+``dw/ds = -gamma h^2/(k T) + w (3/2 w - 1 - eps u' (1 + d ln k~/d ln eta))`` (from
+``dJ/ds = -gamma h``, ``k = k~(eta) sqrt(T)``, ``eps = 1 - eta/eta_max``);
+``dzeta/ds = h = (pi/6) N_A d^2 e^(-s) / eta``.  Boundary conditions: ``zeta(0) = 0``,
+``w(0) = J_floor h / (k T)`` at the floor, ``w(S) = 0`` at the cut.
+
+Initial guesses: the isothermal profile whose dissipation balances the floor input, or,
+when its "optical depth" (the integral of the local conduction-dissipation decay rate of
+T) exceeds 5, a quasi-steady plug-type profile; the other one if the first fails; then
+continuation in depth (N_A d^2) from a shallow bed.  ``solve(..., guess=previous)`` and
+``sweep`` start from a neighbouring solution instead.
 """
 
 from __future__ import annotations
@@ -666,10 +685,11 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
 
     model, sol, info = _solve_core(bed, cl, opts, gs)
     converged = sol.status == 0 and model.Nh == bed.depth
-    df = _table(model, sol, bed)
-    res = _checks(model, sol, opts)
-    plug = _plug(model, sol.x, df["eta"].to_numpy(), df["T"].to_numpy(),
-                 df["z"].to_numpy(), opts)
+    with np.errstate(all="ignore"):  # an unconverged iterate may hold inf; status says so
+        df = _table(model, sol, bed)
+        res = _checks(model, sol, opts)
+        plug = _plug(model, sol.x, df["eta"].to_numpy(), df["T"].to_numpy(),
+                     df["z"].to_numpy(), opts)
     if plug is not None:
         status = Status.PLUG
         where = (f"T falls below {opts.t_collapse:g} of its maximum from z = "
