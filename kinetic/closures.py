@@ -21,8 +21,9 @@ the floor flux.  Named sets (``CLOSURE_SETS``, see :func:`get_closure`):
 ``torquato``
     as ``paper`` but with Torquato's (1995) ``g0``: Carnahan-Starling up to the freezing
     fraction 0.49, then diverging like ``1 / (eta_c - eta)`` at ``eta_c = 0.64``.  Its slope
-    jumps at 0.49; a profile crossing that kink costs solve_bvp many nodes (and may exhaust
-    ``max_nodes``): prefer ``dense``.
+    jumps at 0.49, which makes the solver's right-hand side discontinuous (solve_bvp's
+    residual criterion can then never be met): the set rounds the kink with a C^2 blend
+    over 0.49 +- ``torquato_width`` (0.005), a change of g0 below 1e-4 relative.
 ``lun``
     the consistent Lun et al. (1984) set: Lun-Savage ``g0``, inelastic pressure
     ``Z = 1 + 2 (1 + e) G``, dissipation with ``(12/sqrt(pi)) (1 - e^2)``, exact
@@ -136,17 +137,39 @@ def g0_lun_savage(eta, eta_c=ETA_RCP):
     return (1.0 - eta / eta_c) ** (-2.5 * eta_c)
 
 
-def g0_torquato(eta, eta_c=ETA_RCP, eta_f=ETA_FREEZE):
+def g0_torquato(eta, eta_c=ETA_RCP, eta_f=ETA_FREEZE, width=0.0):
     r"""Torquato's contact value [-]: Carnahan-Starling for :math:`\eta \le \eta_f`, then
     :math:`g_0^{CS}(\eta_f)\,(\eta_c - \eta_f)/(\eta_c - \eta)`.
 
     Torquato, Phys. Rev. E 51, 3170 (1995); ``eta_f = 0.49`` (freezing), ``eta_c = 0.64``.
+    Continuous at ``eta_f`` but its slope jumps there (by 28% in d ln g0/d eta).  With
+    ``width > 0`` the two branches are blended with a C^2 smoothstep over
+    ``eta_f +- width`` (what the solver uses, see :class:`Closure`).
     """
     eta = np.asarray(eta, dtype=float)
-    gf = g0_carnahan_starling(eta_f)
+    return _torquato(eta, 1.0 - eta / eta_c, eta_c, eta_f, width)[0]
+
+
+def _torquato(eta, eps, ec, ef, width):
+    """Torquato g0 and d ln g0/d eta, ``eps = 1 - eta/ec`` given accurately."""
+    el = np.minimum(eta, ef + width)
+    gl = g0_carnahan_starling(el)
+    dl = (5.0 - 2.0 * el) / ((2.0 - el) * (1.0 - el))
     with np.errstate(divide="ignore", invalid="ignore"):
-        dense = gf * (eta_c - eta_f) / (eta_c - eta)
-    return np.where(eta <= eta_f, g0_carnahan_starling(np.minimum(eta, eta_f)), dense)
+        gd = g0_carnahan_starling(ef) * (ec - ef) / (ec * eps)
+        dd = 1.0 / (ec * eps)
+    if width <= 0.0:
+        low = eta <= ef
+        return np.where(low, gl, gd), np.where(low, dl, dd)
+    t = np.clip((eta - (ef - width)) / (2.0 * width), 0.0, 1.0)
+    sig = t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
+    dsig = 30.0 * t * t * (1.0 - t) ** 2 / (2.0 * width)
+    gdm = np.where(t > 0, gd, 0.0)
+    glm = np.where(t < 1, gl, 0.0)
+    g = (1.0 - sig) * glm + sig * gdm
+    dg = ((1.0 - sig) * glm * dl + sig * gdm * np.where(t > 0, dd, 0.0)
+          + dsig * (gdm - glm))
+    return g, dg / g
 
 
 # --------------------------------------------------------------------------- closure set
@@ -159,6 +182,7 @@ class Closure:
     which diverges at 1).  ``eta_max`` (derived) is where this set's ``Z`` diverges: the
     largest volume fraction the model can reach.  ``eta_jam`` is the packing above which
     a profile is reported as a plug (the fluid description is meaningless there).
+    ``torquato_width``: half-width of the rounding of Torquato's slope kink at 0.49.
     """
 
     name: str = "custom"
@@ -168,6 +192,7 @@ class Closure:
     floor_flux: FloorFluxModel = FloorFluxModel.SMALL_AMPLITUDE
     eta_c: float = ETA_RCP
     eta_jam: float = ETA_RCP
+    torquato_width: float = 0.005
     description: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -179,6 +204,8 @@ class Closure:
                            _coerce(FloorFluxModel, self.floor_flux, "floor_flux"))
         if not (ETA_FREEZE < self.eta_c < 1.0):
             raise ValueError(f"eta_c={self.eta_c!r} must lie in ({ETA_FREEZE}, 1)")
+        if not (0.0 <= self.torquato_width < 0.1):
+            raise ValueError(f"torquato_width={self.torquato_width!r} must lie in [0, 0.1)")
         if not (0.0 < self.eta_jam <= 1.0):
             raise ValueError(f"eta_jam={self.eta_jam!r} must lie in (0, 1]")
 
@@ -209,7 +236,7 @@ class Closure:
         if self.g0 is G0Model.LUN_SAVAGE:
             return g0_lun_savage(eta, self.eta_c)
         if self.g0 is G0Model.TORQUATO:
-            return g0_torquato(eta, self.eta_c)
+            return g0_torquato(eta, self.eta_c, width=self.torquato_width)
         return np.ones_like(eta)
 
     def _g0_and_slope(self, eta, eps):
@@ -222,14 +249,7 @@ class Closure:
             p = 2.5 * self.eta_c
             return eps ** (-p), (p / self.eta_c) / eps
         if self.g0 is G0Model.TORQUATO:
-            ef, ec = ETA_FREEZE, self.eta_c
-            low = eta <= ef
-            el = np.minimum(eta, ef)
-            gl = g0_carnahan_starling(el)
-            dl = (5.0 - 2.0 * el) / ((2.0 - el) * (1.0 - el))
-            gd = g0_carnahan_starling(ef) * (ec - ef) / (ec * eps)
-            dd = 1.0 / (ec * eps)
-            return np.where(low, gl, gd), np.where(low, dl, dd)
+            return _torquato(eta, eps, self.eta_c, ETA_FREEZE, self.torquato_width)
         return np.ones_like(eta), np.zeros_like(eta)
 
     def _zcoef(self, e):
