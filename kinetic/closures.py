@@ -23,7 +23,7 @@ the floor flux.  Named sets (``CLOSURE_SETS``, see :func:`get_closure`):
     fraction 0.49, then diverging like ``1 / (eta_c - eta)`` at ``eta_c = 0.64``.  Its slope
     jumps at 0.49, which makes the solver's right-hand side discontinuous (solve_bvp's
     residual criterion can then never be met): the set rounds the kink with a C^2 blend
-    over 0.49 +- ``torquato_width`` (0.005), a change of g0 below 1e-4 relative.
+    over 0.49 +- ``torquato_width`` (0.005), a change of g0 of at most 5e-4 relative.
 ``lun``
     the consistent Lun et al. (1984) set: Lun-Savage ``g0``, inelastic pressure
     ``Z = 1 + 2 (1 + e) G``, dissipation with ``(12/sqrt(pi)) (1 - e^2)``, exact

@@ -213,3 +213,15 @@ def test_closure_sets_and_coercion():
         kinetic.get_closure("nonsense")
     with pytest.raises(ValueError, match="e_w"):
         kinetic.floor_flux_small(1.0, 1.0, 1.0, 1e-3, 10.0, e_w=1.5)
+
+
+def test_torquato_rounding_is_small_and_smooth():
+    # the solver's Torquato g0 rounds the slope kink at 0.49 over +-0.005: g0 moves by at
+    # most ~ (slope jump 1.45) x width x 0.07 = 5e-4 relative, and d ln g0/d eta is
+    # continuous (checked against a finite difference of the rounded g0).
+    cl = kinetic.get_closure("torquato")
+    eta = np.linspace(0.3, 0.63, 3301)
+    g, dl = cl._g0_and_slope(eta, 1 - eta / 0.64)
+    assert np.max(np.abs(g / C.g0_torquato(eta) - 1)) < 6e-4
+    fd = np.gradient(np.log(g), eta)
+    assert np.max(np.abs(fd[1:-1] / dl[1:-1] - 1)) < 1e-3

@@ -227,3 +227,29 @@ def test_bad_input_other():
         kinetic.solve(**FLUID, delta=0.5)
     with pytest.raises(ValueError, match="f="):
         kinetic.sweep([1e-3, 1e-3], [10.0, -1.0], N_A=1e4, d=D, m=M, e=0.5)
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=6, deadline=None)
+@given(depth=st.floats(0.05, 40.0), e=st.floats(0.0, 0.99), e_w=st.floats(0.3, 1.0),
+       Af=st.floats(2e-4, 0.5), closure=st.sampled_from(["paper", "dense", "lun", "torquato"]))
+def test_any_bed_gives_a_named_outcome(depth, e, e_w, Af, closure):
+    # property: every physical input ends CONVERGED or PLUG (never a crash, never a silent
+    # unconverged profile), and a converged one conserves energy and mass to 1e-6.
+    df = kinetic.solve(N_A=depth / D ** 2, d=D, m=M, e=e, e_w=e_w, A=Af / 50.0, f=50.0,
+                       closure=closure)
+    a = df.attrs
+    assert a["status"] in (Status.CONVERGED, Status.PLUG)
+    if a["converged"]:
+        assert a["residuals"]["energy"] < 1e-6 and a["residuals"]["mass"] < 1e-6
+        assert np.all(df["T"] > 0) and np.all(df["eta"] < kinetic.get_closure(closure).eta_max)
+
+
+def test_sweep_paper_bed_plug():
+    out = kinetic.sweep(1e-3, [10.0, 20.0, 70.0, 100.0], **PAPER, closure="paper")
+    summ = out.attrs["summary"]
+    assert list(summ["status"]) == ["PLUG"] * 4
+    assert np.all(np.diff(summ["T_floor"]) > 0)  # the floor layer heats with A f
