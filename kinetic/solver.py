@@ -569,13 +569,15 @@ def _plug(model, s, eta, T, z, opts):
         return None
     i_jam = int(np.argmax(jam))
     i_cold = int(np.argmax(cold))
-    x = 1.0 - np.exp(-s)
+    i_plug = int(np.argmax(both))
+    x = -np.expm1(-s)
     return {
         "z_jam": float(z[i_jam]),  # lowest level where eta reaches the limit [m]
         "x_jam": float(x[i_jam]),
         "z_collapse": float(z[i_cold]),  # lowest level where T < t_collapse * T_max [m]
         "x_collapse": float(x[i_cold]),
-        "frozen_fraction": float(1.0 - x[min(i_jam, i_cold)]),
+        "z_plug": float(z[i_plug]),  # base of the plug: jammed and cold [m]
+        "frozen_fraction": float(1.0 - x[i_plug]),  # fraction of the particles above it
         "T_ratio": float(np.min(T) / Tmax),
         "eta_max": float(np.max(eta)),
         "eta_limit": float(lim),
@@ -644,7 +646,10 @@ def solve(*, N=None, N_A=None, d, m, e, e_w=1.0, A, f, g=9.81, Lx=None, Ly=None,
     (:class:`Status`), ``success``, ``message``, ``converged`` (solve_bvp converged),
     ``residuals`` (post-solve checks, relative), ``nodes``, ``closure``, ``inputs``,
     ``options``, ``plug`` (diagnosis or None), ``T_floor``, ``T_top``, ``J_bottom``,
-    ``eta_min``, ``eta_max``, ``wall_time``, ``solution`` (mesh and unknowns, for guess=).
+    ``eta_min``, ``eta_max``, ``z_top``, ``nu0`` (``A omega / sqrt(T_floor/m)``), ``notes``
+    (e.g. the small-amplitude floor flux used beyond its validity), ``wall_time``,
+    ``solution`` (a :class:`Solution`, for ``guess=`` and :func:`profile_at`; None unless
+    solve_bvp converged).
     """
     t_start = time.perf_counter()
     bed = Bed.from_inputs(N=N, N_A=N_A, d=d, m=m, e=e, e_w=e_w, A=A, f=f, g=g, Lx=Lx, Ly=Ly)
@@ -695,8 +700,9 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
         where = (f"T falls below {opts.t_collapse:g} of its maximum from z = "
                  f"{plug['z_collapse']:.4g} m (x = {plug['x_collapse']:.3g}) and eta reaches "
                  f"{plug['eta_max']:.6g} (limit {plug['eta_limit']:.3g}) from z = "
-                 f"{plug['z_jam']:.4g} m; {100 * plug['frozen_fraction']:.3g}% of the "
-                 f"particles are in a frozen plug, T_min/T_max = {plug['T_ratio']:.3g}")
+                 f"{plug['z_jam']:.4g} m; above z = {plug['z_plug']:.4g} m, "
+                 f"{100 * plug['frozen_fraction']:.3g}% of the particles form a frozen plug, "
+                 f"T_min/T_max = {plug['T_ratio']:.3g}")
         msg = ("plug: " + where + ("" if converged else
                "; solve_bvp did not converge (" + sol.message + "), this is its last iterate")
                + ". The kinetic model cannot describe a jammed solid; a dense closure "
@@ -722,7 +728,15 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
             msg = "converged: " + sol.message
     T = df["T"].to_numpy()
     eta = df["eta"].to_numpy()
-    attrs.update(
+    nu0 = math.sqrt(2.0 * bed.V2) / math.sqrt(T[0] / bed.m) if T[0] > 0 else float("inf")
+    notes = []
+    if cl.floor_flux is FloorFluxModel.SMALL_AMPLITUDE and nu0 > 0.2:
+        notes.append(f"A omega / sqrt(T0/m) = {nu0:.3g} > 0.2: the small-amplitude floor flux "
+                     f"is off by about nu0^2/8 = {100 * nu0 ** 2 / 8:.2g}% (more beyond "
+                     "nu0 ~ 1); use a closure with floor_flux='exact'")
+    if notes:
+        msg += "; note: " + "; ".join(notes)
+    attrs.update(nu0=nu0, notes=notes,
         status=status, success=status is Status.CONVERGED, converged=bool(converged),
         message=msg, residuals=res, nodes=int(len(sol.x)), plug=plug,
         T_floor=float(T[0]), T_top=float(T[-1]), eta_min=float(eta.min()),
