@@ -238,14 +238,15 @@ from hypothesis import strategies as st  # noqa: E402
        Af=st.floats(2e-4, 0.5), closure=st.sampled_from(["paper", "dense", "lun", "torquato"]))
 def test_any_bed_gives_a_named_outcome(depth, e, e_w, Af, closure):
     # property: every physical input ends CONVERGED or PLUG (never a crash, never a silent
-    # unconverged profile), and a converged one conserves energy and mass to 1e-6.
+    # unconverged profile), and a converged one conserves energy and mass to 1e-6; eta may
+    # equal eta_max only by rounding (eta_max expit(u) with 1 - expit(u) < 1e-16 in a plug).
     df = kinetic.solve(N_A=depth / D ** 2, d=D, m=M, e=e, e_w=e_w, A=Af / 50.0, f=50.0,
                        closure=closure)
     a = df.attrs
     assert a["status"] in (Status.CONVERGED, Status.PLUG)
     if a["converged"]:
         assert a["residuals"]["energy"] < 1e-6 and a["residuals"]["mass"] < 1e-6
-        assert np.all(df["T"] > 0) and np.all(df["eta"] < kinetic.get_closure(closure).eta_max)
+        assert np.all(df["T"] > 0) and np.all(df["eta"] <= kinetic.get_closure(closure).eta_max)
 
 
 def test_sweep_paper_bed_plug():
