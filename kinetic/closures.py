@@ -39,7 +39,7 @@ Any set can be modified with ``dataclasses.replace``, e.g.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from enum import IntEnum
 
 import numpy as np

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from .closures import get_closure
-from .solver import COLUMNS, Bed, Options, Status, solve
+from .solver import COLUMNS, Bed, Options, solve
 
 __all__ = ["sweep"]
 

@@ -1,0 +1,193 @@
+"""The dimensionless kinetic model of one bed: local closures, right-hand side, boundary
+conditions and initial guesses (the formulation is described in :mod:`kinetic.solver`)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.optimize import brentq
+from scipy.special import expit
+
+from .closures import (Closure, DissipationModel, FloorFluxModel, _flux_kernel,
+                       eta_from_pressure)
+from .inputs import Bed
+
+_SQRT_PI = math.sqrt(math.pi)
+
+# ------------------------------------------------------------------ the model
+
+_A_K = 24.0 / math.pi + 27.0 / 4.0  # conductivity: 4 G n + (9 pi/8) n G, in eta^2 g units
+
+
+class _Model:
+    """Dimensionless right-hand side, boundary conditions and profile of one bed.
+
+    Units: lengths d, energies m g d, pressures m g / d^2, fluxes m g^(3/2) d^(-3/2).
+    Unknowns y = (u, w, zeta): u = logit(eta / eta_max), w = -d ln T / ds = J h / (k T),
+    zeta = z / d, with h = dzeta/ds.
+    """
+
+    def __init__(self, bed: Bed, cl: Closure, depth: float | None = None,
+                 drive_scale: float = 1.0):
+        self.bed, self.cl = bed, cl
+        self.Nh = bed.depth if depth is None else float(depth)
+        self.e, self.e_w = bed.e, bed.e_w
+        self.V2h = drive_scale ** 2 * bed.V2 / (bed.g * bed.d)  # <V^2> / (g d)
+        self.Awh = math.sqrt(2.0 * self.V2h)  # A omega / sqrt(g d)
+        emax = cl.eta_max
+        self.emax = emax if math.isfinite(emax) else 1.0
+        self.zc = cl._zcoef(bed.e)
+        if cl.dissipation is DissipationModel.PAPER:
+            self.gcoef = 24.0 * (1.0 - bed.e) / _SQRT_PI
+        else:
+            self.gcoef = 12.0 * (1.0 - bed.e ** 2) / _SQRT_PI
+
+    # -- local closures from (s, u)
+    def local(self, s, u):
+        eps = expit(-u)
+        eta = self.emax * expit(u)
+        g, dlg = self.cl._g0_and_slope(eta, eps)
+        Z = 1.0 + self.zc * eta * g
+        D = eps * (1.0 + self.zc * g * (1.0 + eta * dlg) * eta / Z)  # d ln(eta Z)/du > 0
+        ex = np.exp(-s)
+        T = (math.pi / 6.0) * self.Nh * ex / (eta * Z)
+        h = (math.pi / 6.0) * self.Nh * ex / eta  # dzeta/ds
+        ig = 1.0 / g
+        kt = (_A_K * eta * eta * g + 5.625 * eta + (75.0 / 64.0) * ig) / _SQRT_PI  # k/sqrt(T)
+        dkt = (_A_K * eta * g * (2.0 + eta * dlg) + 5.625
+               - (75.0 / 64.0) * dlg * ig) / _SQRT_PI
+        # gamma h^2 / (k T), with the powers of T cancelled (no under/overflow)
+        ghk = self.gcoef * (6.0 / math.pi) * eta * eta * g * h * h / kt
+        return eta, eps, T, h, kt, ghk, D, eta * dkt / kt
+
+    def dissipation(self, s, u):
+        """Dimensionless gamma (units m g^(3/2) d^(-5/2))."""
+        eta, eps, T, h, kt, ghk, D, lk = self.local(s, u)
+        return ghk * kt * T / (h * h)
+
+    wref = 1.0  # the solver sees w / wref, so that its tolerance is relative in w
+
+    def rhs(self, s, y):
+        u, w = y[0], y[1] * self.wref
+        eta, eps, T, h, kt, ghk, D, lk = self.local(s, u)
+        du = (w - 1.0) / D
+        dw = -ghk + w * (1.5 * w - 1.0 - eps * du * (1.0 + lk))
+        return np.vstack((du, dw / self.wref, h))
+
+    def floor_flux(self, T0, e_w=None):
+        """Dimensionless floor flux at the floor temperature T0 (units m g d)."""
+        ew_in = self.e_w if e_w is None else e_w
+        sig = math.sqrt(T0)
+        if self.cl.floor_flux is FloorFluxModel.EXACT:
+            nu0 = self.Awh / sig
+            npts = int(min(8192, max(48, 8.0 * nu0)))
+            c = np.cos((np.arange(npts) + 0.5) * (0.5 * math.pi / npts))
+            sym = 0.5 * (_flux_kernel(nu0 * c, ew_in) + _flux_kernel(-nu0 * c, ew_in))
+            return self.Nh * sig * float(sym.mean())
+        ew = ew_in
+        return (self.Nh / (math.sqrt(2.0 * math.pi) * sig)
+                * (2.0 * (1.0 + ew) * self.V2h - (1.0 - ew * ew) * (T0 + 1.5 * self.V2h)))
+
+    def bc(self, ya, yb):
+        eta, eps, T, h, kt, ghk, D, lk = self.local(np.zeros(1), ya[:1])
+        T0 = float(T[0])
+        jb = self.floor_flux(T0)
+        return np.array([ya[1] - jb * h[0] / (kt[0] * T0 ** 1.5 * self.wref), yb[1], ya[2]])
+
+    def flux(self, s, y):
+        """Dimensionless J on the mesh."""
+        eta, eps, T, h, kt, *_ = self.local(s, y[0])
+        return y[1] * kt * T ** 1.5 / h
+
+    # -- the isothermal initial guess
+    def u_isothermal(self, s, T):
+        eta = eta_from_pressure(self.Nh * np.exp(-s), np.broadcast_to(T, s.shape), 1.0,
+                                self.e, self.cl)
+        eta = np.clip(eta, 1e-300, self.emax * (1.0 - 1e-15))
+        return np.log(eta / self.emax) - np.log1p(-eta / self.emax)
+
+    def from_T(self, s, T):
+        """Guess (u, w, zeta) from a temperature profile T(s): J from the dissipation."""
+        u = self.u_isothermal(s, T)
+        eta, eps, Tl, h, kt, ghk, D, lk = self.local(s, u)
+        gh = ghk * kt * Tl ** 1.5 / h
+        cum = np.concatenate(([0.0], np.cumsum(0.5 * (gh[1:] + gh[:-1]) * np.diff(s))))
+        J = cum[-1] - cum
+        z = np.concatenate(([0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(s))))
+        return np.vstack((u, J * h / (kt * Tl ** 1.5), z))
+
+    def guess(self, s):
+        """Isothermal profile whose total dissipation balances the floor input."""
+
+        def mismatch(lt):
+            T = math.exp(lt)
+            u = self.u_isothermal(s, np.full_like(s, T))
+            eta, eps, Tl, h, kt, ghk, D, lk = self.local(s, u)
+            diss = float(np.trapezoid(ghk * kt * Tl ** 1.5 / h, s))
+            jb = self.floor_flux(T)
+            if jb <= 0:
+                return 50.0  # floor absorbing: T too high
+            return math.log(jb) - math.log(max(diss, 1e-300))
+
+        if self.gcoef == 0.0:  # e = 1: only the floor exchanges energy, J_floor(T) = 0
+            mismatch = lambda lt: self.floor_flux(math.exp(lt))  # noqa: E731
+        try:
+            lt = brentq(mismatch, math.log(1e-10), math.log(1e10), xtol=1e-4)
+        except ValueError:
+            lt = math.log(max(self.V2h, 1e-6))
+        return self.from_T(s, np.full_like(s, math.exp(lt)))
+
+    def w_local(self, s, u):
+        """Quasi-steady w: the root of the w equation with dw/ds = 0,
+        (1.5 - c) w^2 - (1 - c) w - gamma h^2/(k T) = 0, c = eps (1 + lk) / D: the local
+        decay rate of T in a deep, conduction-dissipation balanced bed."""
+        eta, eps, T, h, kt, ghk, D, lk = self.local(s, u)
+        c = eps * (1.0 + lk) / D
+        a = np.maximum(1.5 - c, 0.05)
+        b = 1.0 - c
+        return (b + np.sqrt(b * b + 4.0 * a * ghk)) / (2.0 * a)
+
+    def guess_quasi_steady(self, s):
+        """Plug-type guess: T decays at the local quasi-steady rate from a floor temperature
+        that satisfies the floor condition (u integrated from the floor with solve_ivp)."""
+        def floor_mismatch(u0):
+            ua = np.array([u0])
+            eta, eps, T, h, kt, ghk, D, lk = self.local(np.zeros(1), ua)
+            wb = self.floor_flux(float(T[0])) * h[0] / (kt[0] * T[0] ** 1.5)
+            return math.log(max(wb, 1e-300)) - math.log(float(self.w_local(np.zeros(1), ua)[0]))
+
+        try:
+            u0 = brentq(floor_mismatch, -30.0, 60.0, xtol=1e-8)
+        except ValueError:
+            return None
+
+        # Picard iteration of du/ds = (w_local - 1)/D on the mesh (cumulative trapezoid),
+        # vectorised; a guess needs no more than a few digits
+        u = np.full_like(s, u0)
+        ds = np.diff(s)
+        for _ in range(60):
+            D = self.local(s, u)[6]
+            rate = (self.w_local(s, u) - 1.0) / D
+            un = u0 + np.concatenate(([0.0], np.cumsum(0.5 * (rate[1:] + rate[:-1]) * ds)))
+            un = np.clip(un, -700.0, 700.0)
+            if np.max(np.abs(un - u)) < 1e-3 * (1.0 + np.max(np.abs(un))):
+                u = un
+                break
+            u = un
+        if not np.all(np.isfinite(u)):
+            return None
+        w = self.w_local(s, u)
+        w[-1] = 0.0
+        h = self.local(s, u)[3]
+        z = np.concatenate(([0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(s))))
+        return np.vstack((u, w, z))
+
+    def map_guess(self, other: "_Model", s, y):
+        """A solution y of ``other`` (another depth or drive) as a guess for this model:
+        keep T(s) and w(s), recompute u and zeta."""
+        T = other.local(s, y[0])[2]
+        u = self.u_isothermal(s, T)
+        h = self.local(s, u)[3]
+        z = np.concatenate(([0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(s))))
+        return np.vstack((u, y[1], z))
