@@ -108,6 +108,7 @@ def _direct_flux(P0, T0, m, A, f, e_w):
     return quad(at_phase, 0, 2 * math.pi, epsabs=0, epsrel=1e-10, limit=200)[0] / (2 * math.pi)
 
 
+@pytest.mark.validate
 @pytest.mark.parametrize("nu0", [0.05, 0.5, 2.0, 8.0])
 @pytest.mark.parametrize("e_w", [1.0, 0.6])
 def test_floor_flux_exact_vs_direct_average(nu0, e_w):
@@ -120,6 +121,7 @@ def test_floor_flux_exact_vs_direct_average(nu0, e_w):
     assert J == pytest.approx(Jd, rel=1e-7)
 
 
+@pytest.mark.validate
 @pytest.mark.parametrize("nu0", [0.02, 0.1, 0.2])
 def test_floor_flux_small_amplitude_where_valid(nu0):
     # claimed valid (within 0.5%) for nu0 = A w / sqrt(T0/m) <= 0.2; its error is

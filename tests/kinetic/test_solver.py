@@ -68,6 +68,7 @@ def test_top_cutoff_independence():
         assert np.max(np.abs(p["z"] - ref["z"])) < 1e-6 * ref["z"].iloc[-1]
 
 
+@pytest.mark.validate
 def test_few_layer_nearly_elastic_limit():
     # As N_A d^2 -> 0 (dilute closures, Lun dissipation, small-amplitude floor) the bed is
     # isothermal at T* = 2 sqrt(2) m <V^2> / (pi (1 - e^2) N_A d^2), with a barometric eta.
@@ -102,6 +103,7 @@ def test_af_invariance():
         np.testing.assert_allclose(a[col], b[col], rtol=1e-9)
 
 
+@pytest.mark.validate
 @pytest.mark.parametrize("f", [10.0, 20.0, 70.0, 100.0])
 def test_paper_bed_paper_closures_is_a_plug(f):
     # The literal model (CS g0, (1-e), e = 0.25, N_A d^2 = 32.4): a thin agitated layer at
