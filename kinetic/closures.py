@@ -381,6 +381,8 @@ def dissipation(n, T, d, m, e, g0=None, model="paper"):
 
     ``G = eta g0``.  The paper form is the nearly elastic one; the two differ by the factor
     ``2 / (1 + e)`` (1.6 at ``e = 0.25``).  ``g0`` defaults to Carnahan-Starling.
+    References: paper ref. 20 (Viswanathan et al. 2006) for eq. 21; Lun, Savage, Jeffrey &
+    Chepurniy, J. Fluid Mech. 140, 223 (1984).
     """
     n = np.asarray(n, dtype=float)
     T = np.asarray(T, dtype=float)
@@ -414,7 +416,9 @@ def floor_flux_small(P0, T0, m, A, f, e_w=1.0):
     ``(3/2)<V^2>`` of the inelastic floor is of the same order as the gain and is missing
     from the PAPER_NOTES formula (impacts on a moving floor are faster and lose more).
     Relative error against :func:`floor_flux_exact` for ``e_w = 1``: ``nu0^2 / 8`` with
-    ``nu0 = A omega / sigma`` (0.5% at ``nu0 = 0.2``, 3% at 0.5).
+    ``nu0 = A omega / sigma`` (0.5% at ``nu0 = 0.2``, 3% at 0.5).  Derived here from the
+    impact flux of a Maxwellian (see :func:`floor_flux_exact`); the paper's eq. 23 (its
+    refs. 20, 22) is dimensionally a pressure and is not used.
     """
     _check_ew(e_w)
     T0 = np.asarray(T0, dtype=float)

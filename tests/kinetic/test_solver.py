@@ -36,11 +36,15 @@ def test_fluid_case_converges(fluid):
     assert a["eta_max"] < 0.64
 
 
-def test_conservation_after_solving(fluid):
+@pytest.mark.parametrize("case", ["fluid", "plug"])
+def test_conservation_after_solving(case, fluid):
     # Integrated independently of the package's own checks: Simpson in z over the
-    # collocation spline sampled finely.  tol = 1e-6 leaves both within 1e-6 relative.
-    p = _fine(fluid)
-    a = fluid.attrs
+    # collocation spline sampled finely (uniform in s = -ln(1 - x), 20001 points).
+    # tol = 1e-6 leaves both within 1e-6 relative, for a fluid bed and for the paper's plug.
+    df = fluid if case == "fluid" else kinetic.solve(**PAPER, A=1e-3, f=100.0,
+                                                       closure="dense")
+    p = _fine(df)
+    a = df.attrs
     NA, delta = a["inputs"]["N_A"], a["options"]["delta"]
     assert a["residuals"]["energy"] < 1e-6 and a["residuals"]["mass"] < 1e-6
     diss = simpson(p["gamma"].to_numpy(), x=p["z"].to_numpy())
@@ -256,3 +260,28 @@ def test_sweep_paper_bed_plug():
     summ = out.attrs["summary"]
     assert list(summ["status"]) == ["PLUG"] * 4
     assert np.all(np.diff(summ["T_floor"]) > 0)  # the floor layer heats with A f
+
+
+@pytest.mark.parametrize("closure", ["lun", "paper", "torquato"])
+def test_profile_satisfies_the_dimensional_equations(closure):
+    # The solver works in its own dimensionless variables; here the solved profile is put
+    # back into the dimensional equations written with the public closure functions.
+    # Derivatives by centred differences on a fine grid: 1e-5 relative is their accuracy.
+    kw = {**FLUID, "closure": closure, "tol": 1e-8}
+    df = kinetic.solve(**kw)
+    assert df.attrs["status"] is Status.CONVERGED
+    cl = kinetic.get_closure(closure)
+    p = kinetic.profile_at(df, -np.expm1(-np.linspace(0.0, 8.0, 40001)))
+    z, n, T, P, J, gam = (p[c].to_numpy() for c in ("z", "n", "T", "P", "J", "gamma"))
+    e, e_w = FLUID["e"], 1.0
+    np.testing.assert_allclose(P, cl.pressure_of(n, T, D, e), rtol=1e-12)
+    np.testing.assert_allclose(gam, cl.dissipation_of(n, T, D, M, e), rtol=1e-12)
+    k = cl.conductivity_of(n, T, D, M)
+    inner = slice(5, -5)
+    dTdz = np.gradient(T, z)
+    np.testing.assert_allclose(J[inner], (-k * dTdz)[inner], rtol=1e-5, atol=1e-5 * J[0])
+    np.testing.assert_allclose(np.gradient(J, z)[inner], -gam[inner], rtol=1e-4,
+                               atol=1e-5 * gam[0])
+    np.testing.assert_allclose(np.gradient(P, z)[inner], (-M * 9.81 * n)[inner], rtol=1e-5)
+    J0 = float(cl.floor_flux_of(P[0], T[0], M, FLUID["A"], FLUID["f"], e_w))
+    assert J[0] == pytest.approx(J0, rel=1e-9)
