@@ -1,8 +1,19 @@
 """kinetic: the 1-D steady kinetic theory of a vertically vibrated granular bed.
 
 The seed paper's section 2.2 (Liu, Wang & Zhang, Acta Phys. Sin. 63, 044502, 2014) with its
-equations corrected (``PAPER_NOTES.md``), as a ``scipy.integrate.solve_bvp`` problem.
-Stands alone: numpy, scipy and pandas only.
+equations corrected (``PAPER_NOTES.md``), as a ``scipy.integrate.solve_bvp`` problem in the
+particle-fraction coordinate.  Stands alone: numpy, scipy and pandas only.
+
+- :func:`solve` one bed -> profile table (``z, x, n, eta, T, P, J, gamma``; SI) whose
+  ``attrs`` say what happened: ``status`` (:class:`Status`: ``CONVERGED``, ``PLUG``,
+  ``NO_STEADY_STATE``, ``MAX_NODES``, ``SINGULAR``, ``BC_TOLERANCE``, ``CHECK_FAILED``),
+  ``message``, ``residuals`` of the post-solve checks, ``nodes``, ``plug`` diagnosis, ...
+- :func:`sweep` many drives (A, f), each started from the previous solution.
+- :func:`profile_at` a converged profile at any particle fraction, from the spline.
+- :func:`raise_for_status` (or ``solve(..., strict=True)``): the named exceptions
+  :class:`NoSteadyStateError`, :class:`PlugError`, :class:`SolverError`.
+- closures (:mod:`kinetic.closures`): named sets ``paper``, ``dense``, ``torquato``, ``lun``
+  (:data:`CLOSURE_SETS`) and ``dilute`` (:data:`LIMIT_SETS`), or any :class:`Closure`.
 
 >>> import kinetic
 >>> df = kinetic.solve(N=1440, Lx=0.08, Ly=0.08, d=0.012, m=9.048e-4, e=0.25,
