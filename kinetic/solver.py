@@ -110,8 +110,9 @@ def _solve_core(bed, cl, opts, guess=None):
         gsol = guess
         if abs(gsol.s[-1] - S) < 1e-12:
             s, gy = _remesh(gsol, 4 * opts.n_initial)
-            other = _Model(gsol.bed, cl)
-            y = gy if gsol.bed.depth == bed.depth else model.map_guess(other, s, gy)
+            same = gsol.bed.depth == bed.depth and gsol.closure == cl
+            other = _Model(gsol.bed, gsol.closure)
+            y = gy if same else model.map_guess(other, s, gy)
             sol = _bvp(model, s, y, opts)
             info["attempts"] += 1
             info["guess"] = "previous solution"

@@ -285,3 +285,11 @@ def test_profile_satisfies_the_dimensional_equations(closure):
     np.testing.assert_allclose(np.gradient(P, z)[inner], (-M * 9.81 * n)[inner], rtol=1e-5)
     J0 = float(cl.floor_flux_of(P[0], T[0], M, FLUID["A"], FLUID["f"], e_w))
     assert J[0] == pytest.approx(J0, rel=1e-9)
+
+
+def test_guess_from_another_closure_and_depth(fluid):
+    # a guess from another closure set and depth is mapped (T(s) kept), not reused blindly
+    other = kinetic.solve(**{**FLUID, "closure": "dense", "N_A": 3.0 / D ** 2}, guess=fluid)
+    assert other.attrs["status"] is Status.CONVERGED
+    direct = kinetic.solve(**{**FLUID, "closure": "dense", "N_A": 3.0 / D ** 2})
+    assert other.attrs["T_floor"] == pytest.approx(direct.attrs["T_floor"], rel=1e-5)
