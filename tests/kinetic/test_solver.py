@@ -130,9 +130,11 @@ def test_paper_bed_paper_closures_is_a_plug(f):
 def test_paper_bed_dense_closures(closure):
     # A g0 diverging at random close packing bounds eta below 0.64 and solve_bvp converges
     # (reported: converged profile, conservation to 1e-6).  But the plug is physics, not a
-    # CS artefact: in a dense bed the conduction length d sqrt(M / (9 (1 - e))) ~ 0.5 d
-    # (0.6 d with Lun's (1 - e^2)) does not depend on g0, so T still collapses over the
-    # 28 layers, and the result is diagnosed as a plug at eta -> eta_c.
+    # CS artefact: where eta is near its limit at fixed pressure, g0 ~ P/T, so k ~ 1/sqrt(T)
+    # and balancing d/dz(k dT/dz) = gamma gives T ~ exp(-z/l) with
+    # l = d sqrt(M / (12 (1 - e))) = 0.46 d ((1 - e), M = 1 + 9 pi/32) or
+    # d sqrt(M / (6 (1 - e^2))) = 0.58 d (Lun), independent of g0.  Over the ~26 d of the
+    # bed T falls by ~e^-50, and the result is diagnosed as a plug at eta -> eta_c.
     for f in (10.0, 100.0):
         df = kinetic.solve(**PAPER, A=1e-3, f=f, closure=closure)
         a = df.attrs
