@@ -236,6 +236,13 @@ def _plug(model, s, eta, T, z, opts):
     i_cold = int(np.argmax(cold))
     i_plug = int(np.argmax(both))
     x = -np.expm1(-s)
+    # e-folding length of T inside the plug (from its base to where T < 1e-12 T_max)
+    sel = both & (T > 1e-12 * Tmax)
+    if np.count_nonzero(sel) >= 3:
+        zz, lt = z[sel], np.log(T[sel])
+        decay = float(-(zz[-1] - zz[0]) / (lt[-1] - lt[0])) if lt[-1] < lt[0] else np.inf
+    else:
+        decay = float("nan")
     return {
         "z_jam": float(z[i_jam]),  # lowest level where eta reaches the limit [m]
         "x_jam": float(x[i_jam]),
@@ -244,6 +251,7 @@ def _plug(model, s, eta, T, z, opts):
         "z_plug": float(z[i_plug]),  # base of the plug: jammed and cold [m]
         "frozen_fraction": float(1.0 - x[i_plug]),  # fraction of the particles above it
         "T_ratio": float(np.min(T) / Tmax),
+        "decay_length": decay,  # e-folding length of T in the plug [m]
         "eta_max": float(np.max(eta)),
         "eta_limit": float(lim),
         "closure_eta_max": float(cl.eta_max),
@@ -367,7 +375,8 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
                  f"{plug['eta_max']:.6g} (limit {plug['eta_limit']:.3g}) from z = "
                  f"{plug['z_jam']:.4g} m; above z = {plug['z_plug']:.4g} m, "
                  f"{100 * plug['frozen_fraction']:.3g}% of the particles form a frozen plug, "
-                 f"T_min/T_max = {plug['T_ratio']:.3g}")
+                 f"T_min/T_max = {plug['T_ratio']:.3g} (T e-folds every "
+                 f"{plug['decay_length'] / bed.d:.3g} d in the plug)")
         msg = ("plug: " + where + ("" if converged else
                "; solve_bvp did not converge (" + sol.message + "), this is its last iterate")
                + ". The kinetic model cannot describe a jammed solid; a dense closure "

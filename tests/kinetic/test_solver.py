@@ -143,6 +143,12 @@ def test_paper_bed_dense_closures(closure):
         assert a["eta_max"] < 0.64 and a["eta_min"] > 0.4
         assert a["status"] is Status.PLUG and a["plug"]["T_ratio"] < 1e-10
         assert np.all(np.diff(df["T"]) <= 0)
+        # the measured e-folding length against the dense-limit l (within 10%: the plug's
+        # lower part is not yet at the limit G -> infinity that l assumes)
+        Mlim, e = 1 + 9 * math.pi / 32, PAPER["e"]
+        ell = D * math.sqrt(Mlim / (12 * (1 - e)) if closure == "dense"
+                            else Mlim / (6 * (1 - e * e)))
+        assert a["plug"]["decay_length"] == pytest.approx(ell, rel=0.1)
 
 
 def test_dense_closure_fluid_bed_converges():
