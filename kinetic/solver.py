@@ -368,6 +368,8 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
         res = _checks(model, sol, opts)
         plug = _plug(model, sol.x, df["eta"].to_numpy(), df["T"].to_numpy(),
                      df["z"].to_numpy(), opts)
+    bad = {k: float(v) for k, v in res.items()
+           if k in ("energy", "mass", "bc_floor", "bc_top") and not v <= opts.check_tol}
     if plug is not None:
         status = Status.PLUG
         where = (f"T falls below {opts.t_collapse:g} of its maximum from z = "
@@ -379,6 +381,8 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
                  f"{plug['decay_length'] / bed.d:.3g} d in the plug)")
         msg = ("plug: " + where + ("" if converged else
                "; solve_bvp did not converge (" + sol.message + "), this is its last iterate")
+               + (f"; post-solve checks exceed check_tol={opts.check_tol:g}: {bad}"
+                  if bad and converged else "")
                + ". The kinetic model cannot describe a jammed solid; a dense closure "
                "(closure='dense') bounds eta but the plug remains for strongly inelastic, "
                "deep beds")
@@ -391,8 +395,6 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
                   if "continuation_failed_at_depth" in info else "")
                + "; " + _advice(status, opts))
     else:
-        bad = {k: v for k, v in res.items()
-               if k in ("energy", "mass", "bc_floor", "bc_top") and not v <= opts.check_tol}
         if bad or not res["finite"]:
             status = Status.CHECK_FAILED
             msg = (f"converged, but post-solve checks exceed check_tol={opts.check_tol:g}: "
