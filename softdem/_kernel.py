@@ -1,0 +1,666 @@
+"""The compiled stepping loop of softdem (private: plain arrays and scalars only).
+
+One step of velocity Verlet with a predicted velocity for the velocity-dependent forces
+(damping), kick-drift-force-kick:
+
+    v_h   = v_k + (dt/2) a_k,        x_{k+1} = x_k + dt v_h,
+    v_p   = v_h + (dt/2) a_k         (= v_k + dt a_k, the predicted v_{k+1}),
+    a_{k+1} = a(x_{k+1}, v_p),       v_{k+1} = v_h + (dt/2) a_{k+1},
+
+and the same for the spins when some friction is nonzero.  Using v_p rather than v_h
+in the damping keeps the scheme second order (v_p - v_{k+1} = O(dt^2)).
+
+The energy ledger uses the identity of this scheme: the kinetic energy gained in a run
+is, up to O(dt^2), the sum over steps of dt F_k . v_k for every force, i.e. the trapezoid
+rule at full steps.  Each booked power P (floor work, damping, sliding) is summed as
+dt P_k at every step; the ledger adds the end corrections dt/2 (P_0 - P_last) when it is
+read.  Discrete amounts (the spring-energy bookings of ``contact.hertz_mindlin``) are
+added as they occur.
+
+Parallelism: the force loop runs over ``chunks`` (contiguous row ranges with equal work),
+each writing its own force buffer and ledger partials, summed afterwards in a fixed
+order, so there is no race and the arithmetic does not depend on the thread count.  The
+serial and the parallel driver are the same code but for ``range`` / ``prange``.
+
+Statuses: 0 done, 1 overlap beyond the bound, 2 non-finite value, 3 neighbour list full
+(``out[2]`` holds the needed size; the caller grows the list and calls again: the state
+is then at a step boundary and untouched).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit, njit_parallel, prange
+from .contact import hertz_mindlin
+from .neighbours import rebuild, X, V, W, F, T, R_, M_, IM_, II_
+
+OK, OVERLAP, NONFINITE, OVERFLOW = 0, 1, 2, 3
+
+# prm layout
+P_DT, P_G, P_SKIN, P_OB = 0, 1, 2, 3
+P_PP = 4        # e2, g8, cn, ct, mu
+P_PF = 9        # e2, g8, cn, ct, mu (floor and lid)
+P_A, P_OM, P_PH, P_LID, P_T0 = 14, 15, 16, 17, 18
+NPRM = 19
+# iprm layout
+I_FLOOR, I_LID, I_ROT, I_CLAMP, I_NBIN = 0, 1, 2, 3, 4
+NIPRM = 5
+NB = 15         # force buffer: force, torque, damping normal force, booked tangential force, its torque
+# acc layout (per chunk, per step)
+A_FLOOR, A_PPN, A_PPT, A_PFN, A_PFT, A_QPPT, A_QPFT, A_FFLOOR, A_FLID = range(9)
+NACC = 9
+NPOW = 5        # the first five are powers
+
+
+@njit
+def _bin(edges, z):
+    if z < edges[0] or z >= edges[edges.shape[0] - 1]:
+        return -1
+    return np.searchsorted(edges, z, side="right") - 1
+
+
+@njit
+def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb, acc, dh,
+                  diag, box, periodic, prm, iprm, zf, vf, dtinc, edges):
+    """Contact forces of the rows of chunk c into fb[c]; ledger partials into acc[c]."""
+    n = pa.shape[0]
+    fbc = fb[c]
+    lo, hi = bounds[c], bounds[c + 1]
+    # chunk c writes only rows >= lo (half list: b > a >= lo)
+    for i in range(lo, n):
+        for q in range(NB):
+            fbc[i, q] = 0.0
+    for q in range(acc.shape[1]):
+        acc[c, q] = 0.0
+    lx, ly, lz = box[0], box[1], box[2]
+    hx, hy, hz = 0.5 * lx, 0.5 * ly, 0.5 * lz
+    px, py, pz = periodic[0], periodic[1], periodic[2]
+    rot = iprm[I_ROT] != 0
+    clamp = iprm[I_CLAMP] != 0
+    nbin = iprm[I_NBIN]
+    ob = prm[P_OB]
+    e2, g8, cn, ct, mu = prm[P_PP], prm[P_PP + 1], prm[P_PP + 2], prm[P_PP + 3], prm[P_PP + 4]
+    qpp = 0.0
+    for a in range(lo, hi):
+        xa, ya, za = pa[a, 0], pa[a, 1], pa[a, 2]
+        ra = pc[a, R_]
+        vhax, vhay, vhaz = pa[a, V], pa[a, V + 1], pa[a, V + 2]
+        vpax, vpay, vpaz = pv[a, 0], pv[a, 1], pv[a, 2]
+        whax, whay, whaz = pa[a, W], pa[a, W + 1], pa[a, W + 2]
+        wpax, wpay, wpaz = pv[a, 3], pv[a, 4], pv[a, 5]
+        fax = 0.0
+        fay = 0.0
+        faz = 0.0
+        tax = 0.0
+        tay = 0.0
+        taz = 0.0
+        dax = 0.0
+        day = 0.0
+        daz = 0.0
+        bax = 0.0
+        bay = 0.0
+        baz = 0.0
+        qax = 0.0
+        qay = 0.0
+        qaz = 0.0
+        for k in range(start[a], start[a + 1]):
+            b = nbr[k]
+            dx = xa - pa[b, 0]
+            dy = ya - pa[b, 1]
+            dz = za - pa[b, 2]
+            if px:
+                if dx > hx:
+                    dx -= lx
+                elif dx < -hx:
+                    dx += lx
+            if py:
+                if dy > hy:
+                    dy -= ly
+                elif dy < -hy:
+                    dy += ly
+            if pz:
+                if dz > hz:
+                    dz -= lz
+                elif dz < -hz:
+                    dz += lz
+            rb = pc[b, R_]
+            rs = ra + rb
+            d2 = dx * dx + dy * dy + dz * dz
+            if d2 >= rs * rs:
+                if hist[k, 3] != 0.0 or hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0:
+                    # contact lost: the energy left in the tangential spring is dissipated
+                    qq = 0.5 * hist[k, 3] * (hist[k, 0] ** 2 + hist[k, 1] ** 2 + hist[k, 2] ** 2)
+                    qpp += qq
+                    if nbin > 0:
+                        ib = _bin(edges, za - ra * dz / math.sqrt(d2))
+                        if ib >= 0:
+                            dh[c, ib] += qq
+                    hist[k, 0] = 0.0
+                    hist[k, 1] = 0.0
+                    hist[k, 2] = 0.0
+                    hist[k, 3] = 0.0
+                continue
+            d = math.sqrt(d2)
+            inv = 1.0 / d
+            nx = dx * inv
+            ny = dy * inv
+            nz = dz * inv
+            alpha = rs - d
+            if alpha > ob * min(ra, rb):
+                if diag[c, 0] == 0.0 or alpha / min(ra, rb) > diag[c, 3]:
+                    diag[c, 0] = 1.0
+                    diag[c, 1] = a
+                    diag[c, 2] = b
+                    diag[c, 3] = alpha / min(ra, rb)
+            vpx = vpax - pv[b, 0]
+            vpy = vpay - pv[b, 1]
+            vpz = vpaz - pv[b, 2]
+            vhx = 0.0
+            vhy = 0.0
+            vhz = 0.0
+            if rot:
+                # contact point velocity: v_i - v_j - (R_i w_i + R_j w_j) x n
+                sx = ra * wpax + rb * pv[b, 3]
+                sy = ra * wpay + rb * pv[b, 4]
+                sz = ra * wpaz + rb * pv[b, 5]
+                vpx -= sy * nz - sz * ny
+                vpy -= sz * nx - sx * nz
+                vpz -= sx * ny - sy * nx
+                sx = ra * whax + rb * pa[b, W]
+                sy = ra * whay + rb * pa[b, W + 1]
+                sz = ra * whaz + rb * pa[b, W + 2]
+                vhx = vhax - pa[b, V] - (sy * nz - sz * ny)
+                vhy = vhay - pa[b, V + 1] - (sz * nx - sx * nz)
+                vhz = vhaz - pa[b, V + 2] - (sx * ny - sy * nx)
+            (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz) = hertz_mindlin(
+                alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz,
+                hist[k, 0], hist[k, 1], hist[k, 2], hist[k, 3],
+                esrr[k], esmm[k], e2, g8, cn, ct, mu, clamp, dtinc)
+            fx = fn * nx + ftx
+            fy = fn * ny + fty
+            fz = fn * nz + ftz
+            fax += fx
+            fay += fy
+            faz += fz
+            fbc[b, 0] -= fx
+            fbc[b, 1] -= fy
+            fbc[b, 2] -= fz
+            fd = fn - fel
+            dax += fd * nx
+            day += fd * ny
+            daz += fd * nz
+            fbc[b, 6] -= fd * nx
+            fbc[b, 7] -= fd * ny
+            fbc[b, 8] -= fd * nz
+            if rot:
+                bax += bx
+                bay += by
+                baz += bz
+                fbc[b, 9] -= bx
+                fbc[b, 10] -= by
+                fbc[b, 11] -= bz
+                cx = ny * bz - nz * by
+                cy = nz * bx - nx * bz
+                cz = nx * by - ny * bx
+                qax -= ra * cx
+                qay -= ra * cy
+                qaz -= ra * cz
+                fbc[b, 12] -= rb * cx
+                fbc[b, 13] -= rb * cy
+                fbc[b, 14] -= rb * cz
+                hist[k, 0] = h0
+                hist[k, 1] = h1
+                hist[k, 2] = h2
+                hist[k, 3] = st
+                # torque on both: -R (n x F_t)
+                cx = ny * ftz - nz * fty
+                cy = nz * ftx - nx * ftz
+                cz = nx * fty - ny * ftx
+                tax -= ra * cx
+                tay -= ra * cy
+                taz -= ra * cz
+                fbc[b, 3] -= rb * cx
+                fbc[b, 4] -= rb * cy
+                fbc[b, 5] -= rb * cz
+                qpp += q_t
+            if nbin > 0:
+                ib = _bin(edges, za - (ra - 0.5 * alpha) * nz)
+                if ib >= 0:
+                    dh[c, ib] += dtinc * (p_n + p_t) + q_t
+        fbc[a, 0] += fax
+        fbc[a, 1] += fay
+        fbc[a, 2] += faz
+        fbc[a, 3] += tax
+        fbc[a, 4] += tay
+        fbc[a, 5] += taz
+        fbc[a, 6] += dax
+        fbc[a, 7] += day
+        fbc[a, 8] += daz
+        fbc[a, 9] += bax
+        fbc[a, 10] += bay
+        fbc[a, 11] += baz
+        fbc[a, 12] += qax
+        fbc[a, 13] += qay
+        fbc[a, 14] += qaz
+    acc[c, A_QPPT] = qpp
+    # floor and lid, for the particles of this chunk
+    has_floor = iprm[I_FLOOR] != 0
+    has_lid = iprm[I_LID] != 0
+    if not (has_floor or has_lid):
+        return
+    e2, g8, cn, ct, mu = prm[P_PF], prm[P_PF + 1], prm[P_PF + 2], prm[P_PF + 3], prm[P_PF + 4]
+    zl = prm[P_LID]
+    pw = 0.0
+    qpf = 0.0
+    ffl = 0.0
+    fld = 0.0
+    for a in range(lo, hi):
+        ra = pc[a, R_]
+        za = pa[a, 2]
+        for q in range(6):
+            pfb[a, q] = 0.0
+        for side in range(2):
+            if side == 0:
+                if not has_floor:
+                    continue
+                alpha = ra - (za - zf)
+                sg = 1.0
+                o = 0
+                zc = zf
+                vwall = vf
+            else:
+                if not has_lid:
+                    continue
+                alpha = ra - (zl - za)
+                sg = -1.0
+                o = 4
+                zc = zl
+                vwall = 0.0
+            if alpha <= 0.0:
+                if ph[a, o + 3] != 0.0 or ph[a, o] != 0.0 or ph[a, o + 1] != 0.0 or ph[a, o + 2] != 0.0:
+                    qq = 0.5 * ph[a, o + 3] * (ph[a, o] ** 2 + ph[a, o + 1] ** 2 + ph[a, o + 2] ** 2)
+                    qpf += qq
+                    if nbin > 0:
+                        ib = _bin(edges, zc)
+                        if ib >= 0:
+                            dh[c, ib] += qq
+                    for q in range(4):
+                        ph[a, o + q] = 0.0
+                continue
+            if alpha > ob * ra:
+                if diag[c, 0] == 0.0 or alpha / ra > diag[c, 3]:
+                    diag[c, 0] = 1.0
+                    diag[c, 1] = a
+                    diag[c, 2] = -1.0 - side
+                    diag[c, 3] = alpha / ra
+            # n = (0, 0, sg); contact point velocity v - R w x n - v_wall
+            vpx = pv[a, 0]
+            vpy = pv[a, 1]
+            vpz = pv[a, 2] - vwall
+            vhx = 0.0
+            vhy = 0.0
+            vhz = 0.0
+            if rot:
+                vpx -= sg * ra * pv[a, 4]
+                vpy += sg * ra * pv[a, 3]
+                vhx = pa[a, V] - sg * ra * pa[a, W + 1]
+                vhy = pa[a, V + 1] + sg * ra * pa[a, W]
+                vhz = pa[a, V + 2] - vwall
+            (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz) = hertz_mindlin(
+                alpha, 0.0, 0.0, sg, vhx, vhy, vhz, vpx, vpy, vpz,
+                ph[a, o], ph[a, o + 1], ph[a, o + 2], ph[a, o + 3],
+                math.sqrt(ra), math.sqrt(pc[a, M_]), e2, g8, cn, ct, mu, clamp, dtinc)
+            fz = sg * fn + ftz
+            pfb[a, side] += sg * (fn - fel)
+            pfb[a, 2] += bx
+            pfb[a, 3] += by
+            pfb[a, 4] += ra * sg * by
+            pfb[a, 5] -= ra * sg * bx
+            fbc[a, 0] += ftx
+            fbc[a, 1] += fty
+            fbc[a, 2] += fz
+            if side == 0:
+                pw += fz * vf
+                ffl += fz
+            else:
+                fld += fz
+            if rot:
+                ph[a, o] = h0
+                ph[a, o + 1] = h1
+                ph[a, o + 2] = h2
+                ph[a, o + 3] = st
+                # torque -R (n x F_t), n = (0, 0, sg)
+                fbc[a, 3] += ra * sg * fty
+                fbc[a, 4] -= ra * sg * ftx
+                qpf += q_t
+            if nbin > 0:
+                ib = _bin(edges, zc)
+                if ib >= 0:
+                    dh[c, ib] += dtinc * (p_n + p_t) + q_t
+    acc[c, A_FLOOR] = pw
+    acc[c, A_QPFT] = qpf
+    acc[c, A_FFLOOR] = ffl
+    acc[c, A_FLID] = fld
+
+
+@njit
+def _kick_drift(c, pa, pc, pv, pbounds, dt, rot):
+    hdt = 0.5 * dt
+    for a in range(pbounds[c], pbounds[c + 1]):
+        im = pc[a, IM_]
+        for q in range(3):
+            f = pa[a, F + q]
+            h = hdt * f * im
+            vh = pa[a, V + q] + h
+            pa[a, V + q] = vh
+            pa[a, X + q] += dt * vh
+            pv[a, q] = vh + h
+        if rot:
+            ii = pc[a, II_]
+            for q in range(3):
+                f = pa[a, T + q]
+                h = hdt * f * ii
+                wh = pa[a, W + q] + h
+                pa[a, W + q] = wh
+                pv[a, 3 + q] = wh + h
+        else:
+            for q in range(3):
+                pv[a, 3 + q] = pa[a, W + q]
+
+
+@njit
+def _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, kick, dmax,
+                 bad, acc2):
+    """Sum the chunk buffers (fixed order), add gravity, second half kick; book the exact
+    work of the dissipative forces, dt F . v_{k+1} (acc2[c]: pp normal, pp tangential,
+    pf normal, pf tangential); the largest squared displacement the next drift would give
+    into dmax[c]; a non-finite particle index into bad[c]."""
+    hdt = 0.5 * dt
+    nch = fb.shape[0]
+    dm = 0.0
+    eppn = 0.0
+    eppt = 0.0
+    epfn = 0.0
+    epft = 0.0
+    cown = 0
+    lo = pbounds[c]
+    while cown + 1 < nch and bounds[cown + 1] <= lo:
+        cown += 1
+    for a in range(pbounds[c], pbounds[c + 1]):
+        while cown + 1 < nch and bounds[cown + 1] <= a:
+            cown += 1
+        im = pc[a, IM_]
+        d2 = 0.0
+        for q in range(3):
+            s = fb[0, a, q]
+            for u in range(1, cown + 1):
+                s += fb[u, a, q]
+            if q == 2:
+                s -= pc[a, M_] * g
+            pa[a, F + q] = s
+            h = hdt * s * im
+            if kick:
+                pa[a, V + q] += h
+            v = pa[a, V + q]
+            if not (abs(v) < np.inf):
+                bad[c] = a
+            e = pa[a, X + q] + dt * (v + h) - xref[a, q]
+            d2 += e * e
+            sd = fb[0, a, 6 + q]
+            for u in range(1, cown + 1):
+                sd += fb[u, a, 6 + q]
+            eppn += sd * v
+        if d2 > dm:
+            dm = d2
+        vz = pa[a, V + 2]
+        epfn += pfb[a, 0] * (vz - vf) + pfb[a, 1] * vz
+        if rot:
+            ii = pc[a, II_]
+            for q in range(3):
+                s = fb[0, a, 3 + q]
+                for u in range(1, cown + 1):
+                    s += fb[u, a, 3 + q]
+                pa[a, T + q] = s
+                if kick:
+                    pa[a, W + q] += hdt * s * ii
+                w = pa[a, W + q]
+                if not (abs(w) < np.inf):
+                    bad[c] = a
+                sb = fb[0, a, 9 + q]
+                st = fb[0, a, 12 + q]
+                for u in range(1, cown + 1):
+                    sb += fb[u, a, 9 + q]
+                    st += fb[u, a, 12 + q]
+                eppt += sb * pa[a, V + q] + st * w
+            epft += (pfb[a, 2] * pa[a, V] + pfb[a, 3] * pa[a, V + 1]
+                     + pfb[a, 4] * pa[a, W] + pfb[a, 5] * pa[a, W + 1])
+    dmax[c] = dm
+    acc2[c, 0] = eppn
+    acc2[c, 1] = eppt
+    acc2[c, 2] = epfn
+    acc2[c, 3] = epft
+
+
+@njit
+def _collect(acc, acc2, plast):
+    """One step's ledger powers (fixed-order sums over chunks) into plast."""
+    nch = acc.shape[0]
+    for q in range(acc.shape[1]):
+        s = acc[0, q]
+        for u in range(1, nch):
+            s += acc[u, q]
+        plast[q] = s
+    # exact work of the dissipative forces (minus sign: work done on the particles)
+    for q in range(4):
+        s = acc2[0, q]
+        for u in range(1, nch):
+            s += acc2[u, q]
+        plast[A_PPN + q] = -s
+
+
+@njit
+def _book(acc, acc2, led, plast, dt):
+    """Add one step's powers (times dt) and discrete amounts to the ledger."""
+    _collect(acc, acc2, plast)
+    for q in range(NPOW):
+        led[q] += dt * plast[q]
+    led[A_PPT] += plast[A_QPPT]
+    led[A_PFT] += plast[A_QPFT]
+
+
+@njit
+def _floor_at(prm, iprm, t):
+    if iprm[I_FLOOR] == 0:
+        return 0.0, 0.0
+    A, om, ph = prm[P_A], prm[P_OM], prm[P_PH]
+    return A * math.sin(om * t + ph), A * om * math.cos(om * t + ph)
+
+
+@njit
+def _check_diag(diag, bad, out):
+    for c in range(diag.shape[0]):
+        if diag[c, 0] != 0.0:
+            out[3] = diag[c, 1]
+            out[4] = diag[c, 2]
+            out[5] = diag[c, 3]
+            return OVERLAP
+    for c in range(bad.shape[0]):
+        if bad[c] >= 0:
+            out[3] = bad[c]
+            return NONFINITE
+    return OK
+
+
+@njit
+def _need_rebuild(dmax, skin):
+    m = 0.0
+    for c in range(dmax.shape[0]):
+        m = max(m, dmax[c])
+    return m > (0.5 * skin) ** 2
+
+
+# The two drivers below are identical but for range / prange (numba compiles a prange
+# as a range when parallel=False, but one dispatcher cannot cache both variants).
+
+@njit
+def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, esmm,
+                   n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds,
+                   fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell, prm, iprm,
+                   edges, counters, led, plast, out):
+    dt = prm[P_DT]
+    g = prm[P_G]
+    rot = iprm[I_ROT] != 0
+    nch = fb.shape[0]
+    for s in range(nsteps):
+        if _need_rebuild(dmax, prm[P_SKIN]):
+            need = rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, prm[P_SKIN],
+                           start, nbr, hist, esrr, esmm, n_start, n_nbr, n_hist, perm,
+                           inv, cell, cstart, tmp, bounds)
+            if need > 0:
+                out[0] = s
+                out[2] = need
+                return OVERFLOW
+            counters[1] += 1
+            for c in range(nch):
+                dmax[c] = 0.0
+        for c in range(nch):
+            _kick_drift(c, pa, pc, pv, pbounds, dt, rot)
+        counters[0] += 1
+        t = prm[P_T0] + counters[0] * dt
+        zf, vf = _floor_at(prm, iprm, t)
+        for c in range(nch):
+            _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb,
+                          acc, dh, diag, box, periodic, prm, iprm, zf, vf, dt, edges)
+        for c in range(nch):
+            _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, True,
+                         dmax, bad, acc2)
+        _book(acc, acc2, led, plast, dt)
+        st = _check_diag(diag, bad, out)
+        if st != OK:
+            out[0] = s + 1
+            return st
+    out[0] = nsteps
+    return OK
+
+
+@njit_parallel
+def advance_parallel(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, esmm,
+                     n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds,
+                     fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell, prm, iprm,
+                     edges, counters, led, plast, out):
+    dt = prm[P_DT]
+    g = prm[P_G]
+    rot = iprm[I_ROT] != 0
+    nch = fb.shape[0]
+    for s in range(nsteps):
+        if _need_rebuild(dmax, prm[P_SKIN]):
+            need = rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, prm[P_SKIN],
+                           start, nbr, hist, esrr, esmm, n_start, n_nbr, n_hist, perm,
+                           inv, cell, cstart, tmp, bounds)
+            if need > 0:
+                out[0] = s
+                out[2] = need
+                return OVERFLOW
+            counters[1] += 1
+            for c in range(nch):
+                dmax[c] = 0.0
+        for c in prange(nch):
+            _kick_drift(c, pa, pc, pv, pbounds, dt, rot)
+        counters[0] += 1
+        t = prm[P_T0] + counters[0] * dt
+        zf, vf = _floor_at(prm, iprm, t)
+        for c in prange(nch):
+            _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb,
+                          acc, dh, diag, box, periodic, prm, iprm, zf, vf, dt, edges)
+        for c in prange(nch):
+            _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, True,
+                         dmax, bad, acc2)
+        _book(acc, acc2, led, plast, dt)
+        st = _check_diag(diag, bad, out)
+        if st != OK:
+            out[0] = s + 1
+            return st
+    out[0] = nsteps
+    return OK
+
+
+@njit
+def initial_forces(pa, pc, pv, ph, xref, start, nbr, hist, esrr, esmm, bounds, pbounds,
+                   fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, prm, iprm, edges,
+                   t, plast, out):
+    """Forces at the current state (no history increment, v_p = v), for the first step."""
+    n = pa.shape[0]
+    for a in range(n):
+        for q in range(3):
+            pv[a, q] = pa[a, V + q]
+            pv[a, 3 + q] = pa[a, W + q]
+    zf, vf = _floor_at(prm, iprm, t)
+    nch = fb.shape[0]
+    for c in range(nch):
+        _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb, acc,
+                      dh, diag, box, periodic, prm, iprm, zf, vf, 0.0, edges)
+    for c in range(nch):
+        _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, prm[P_DT], prm[P_G], vf,
+                     iprm[I_ROT] != 0, False, dmax, bad, acc2)
+    _collect(acc, acc2, plast)
+    return _check_diag(diag, bad, out)
+
+
+@njit
+def energies(pa, pc, ph, start, nbr, hist, esrr, box, periodic, prm, iprm, t, out):
+    """Held energies now: out = [kinetic translational, rotational, potential,
+    elastic normal, elastic tangential] [J]."""
+    n = pa.shape[0]
+    ekt = 0.0
+    ekr = 0.0
+    pot = 0.0
+    g = prm[P_G]
+    for a in range(n):
+        m = pc[a, M_]
+        ekt += 0.5 * m * (pa[a, V] ** 2 + pa[a, V + 1] ** 2 + pa[a, V + 2] ** 2)
+        if pc[a, II_] > 0.0:
+            ekr += 0.5 / pc[a, II_] * (pa[a, W] ** 2 + pa[a, W + 1] ** 2 + pa[a, W + 2] ** 2)
+        pot += m * g * pa[a, 2]
+    lx, ly, lz = box[0], box[1], box[2]
+    un = 0.0
+    ut = 0.0
+    e2 = prm[P_PP]
+    for a in range(n):
+        for k in range(start[a], start[a + 1]):
+            b = nbr[k]
+            r2 = 0.0
+            for q in range(3):
+                e = pa[a, q] - pa[b, q]
+                if periodic[q]:
+                    L = box[q]
+                    if e > 0.5 * L:
+                        e -= L
+                    elif e < -0.5 * L:
+                        e += L
+                r2 += e * e
+            r = math.sqrt(r2)
+            alpha = pc[a, R_] + pc[b, R_] - r
+            if alpha > 0.0:
+                un += 0.4 * (2.0 / 3.0) * e2 * esrr[k] * math.sqrt(alpha) * alpha * alpha
+            ut += 0.5 * hist[k, 3] * (hist[k, 0] ** 2 + hist[k, 1] ** 2 + hist[k, 2] ** 2)
+    e2 = prm[P_PF]
+    zf, vf = _floor_at(prm, iprm, t)
+    for a in range(n):
+        ra = pc[a, R_]
+        if iprm[I_FLOOR] != 0:
+            alpha = ra - (pa[a, 2] - zf)
+            if alpha > 0.0:
+                un += 0.4 * (2.0 / 3.0) * e2 * math.sqrt(ra) * math.sqrt(alpha) * alpha * alpha
+        if iprm[I_LID] != 0:
+            alpha = ra - (prm[P_LID] - pa[a, 2])
+            if alpha > 0.0:
+                un += 0.4 * (2.0 / 3.0) * e2 * math.sqrt(ra) * math.sqrt(alpha) * alpha * alpha
+        for o in (0, 4):
+            ut += 0.5 * ph[a, o + 3] * (ph[a, o] ** 2 + ph[a, o + 1] ** 2 + ph[a, o + 2] ** 2)
+    out[0] = ekt
+    out[1] = ekr
+    out[2] = pot
+    out[3] = un
+    out[4] = ut

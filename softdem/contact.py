@@ -1,0 +1,257 @@
+r"""The Hertz-Mindlin no-slip contact law with tangential history (one evaluator).
+
+The law (PAPER_NOTES.md's corrected form of the paper's section 2.1; Tsuji et al.,
+Powder Technol. 71, 239 (1992); Di Renzo & Di Maio, Chem. Eng. Sci. 59, 525 (2004); the
+``hertz`` / ``tangential history`` model of LIGGGHTS and EDEM):
+
+.. math::
+
+    R^* = \frac{R_i R_j}{R_i + R_j},\quad m^* = \frac{m_i m_j}{m_i + m_j},\quad
+    E^* = \Big[\frac{1-\nu_i^2}{E_i} + \frac{1-\nu_j^2}{E_j}\Big]^{-1},\quad
+    G^* = \Big[\frac{2-\nu_i}{G_i} + \frac{2-\nu_j}{G_j}\Big]^{-1}
+
+    S_n = 2 E^* \sqrt{R^* \alpha},\qquad S_t = 8 G^* \sqrt{R^* \alpha}        \;[N/m]
+
+    F_n = \tfrac{4}{3} E^* \sqrt{R^*}\,\alpha^{3/2} + c_n \dot\alpha,\qquad
+    c_n = 2\sqrt{5/6}\,|\beta|\sqrt{S_n m^*},\qquad
+    \beta = \frac{\ln e}{\sqrt{\ln^2 e + \pi^2}}                                  \;[N]
+
+    \delta_t \leftarrow \mathrm{rot}(\delta_t) + \Delta t\, v_t^{(n+1/2)},\qquad
+    F_t = -S_t \delta_t - c_t v_t,\qquad |F_t| \le \mu \max(F_n, 0)
+
+with alpha [m] the overlap, n the unit normal from j to i, v_t the tangential relative
+velocity of the contact point, and c_t = 2 sqrt(5/6) |beta| sqrt(S_t m*) ("standard") or
+c_t = c_n (the paper's eq. 10, "paper").  The stored tangential displacement delta_t is
+rotated into the current tangent plane every step keeping its length (as LIGGGHTS does) and
+is incremented with the contact point's relative velocity at the half step (so that it is
+second-order accurate).  When |S_t delta_t| exceeds mu F_n the contact slides: delta_t is
+scaled back so that |S_t delta_t| = mu F_n and the tangential damping is not applied.
+Friction needs compression: under a tensile normal force (see below) F_t = 0.
+Particle-floor and particle-lid contacts use the same law with R_j, m_j -> infinity
+(R* = R_i, m* = m_i), the floor's material and the floor's velocity from its formula.
+
+**Tensile or clamped normal force.**  By default the normal force is *not* clamped: at
+the end of a damped contact, while the spheres separate, F_n turns slightly tensile.  The
+dimensionless form of the normal motion is a'' = -a^{3/2} - sqrt(5) |beta| a^{1/4} a', and
+its exact (high-order ODE) solution returns the nominal restitution e for every e (to 1e-10;
+this is what the factor 2 sqrt(5/6) is for, Antypov & Elliott, EPL 94, 50004 (2011)), for any
+impact speed and size: **unclamped, the model gives exactly e**.  With
+``Options(normal_clamp=True)`` the force is max(F_n, 0) and the contact ends when it first
+vanishes, with a larger restitution (``model_restitution(e, clamped=True)``):
+
+    ====== ======== ======== ======== ========
+    e      0.1      0.25     0.5      0.9
+    ====== ======== ======== ======== ========
+    clamp  0.2527   0.3608   0.5503   0.9020
+    ====== ======== ======== ======== ========
+
+Because friction is limited by the compressive part of F_n only, the tangential impulse of
+a sliding impact is mu times the compressive normal impulse, which exceeds mu (1 + e) m v_n
+by the factor ``compressive_impulse_ratio(e)`` (1.0011 at e = 0.9, 1.034 at 0.5, 1.089 at
+0.25; exactly 1 at e = 1).
+
+**Energy.**  The evaluator returns, per contact and step, the forces whose work is
+dissipated (the normal damping force; the tangential damping force, or in a sliding step
+the whole tangential force), whose work the integrator books exactly (``softdem._kernel``),
+and the tangential energy that leaves the spring otherwise: in a sliding step minus the
+change of the spring energy (1/2) S_t |delta_t|^2 (so that the sliding loss is the work the
+tangential force extracts minus what the spring keeps), and minus the energy the spring gains
+because S_t changes with alpha at fixed delta_t (the no-slip model is not conservative; this
+part, the integral of (1/2) dS_t/dt |delta_t|^2, taken by the trapezoid rule per step so
+that the ledger stays second order, is booked as negative tangential dissipation).
+The normal elastic energy is (2/5) (4/3) E* sqrt(R*) alpha^{5/2}.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit
+
+__all__ = ["pair_constants", "beta", "hertz_contact_time", "hertz_max_overlap",
+           "static_overlap", "model_restitution", "compressive_impulse_ratio"]
+
+SQRT56x2 = 2.0 * math.sqrt(5.0 / 6.0)
+
+
+def beta(e):
+    """beta = ln e / sqrt(ln^2 e + pi^2) (eq. 9); -1 at e = 0, 0 at e = 1."""
+    if e <= 0.0:
+        return -1.0
+    if e >= 1.0:
+        return 0.0
+    le = math.log(e)
+    return le / math.sqrt(le * le + math.pi ** 2)
+
+
+def effective_moduli(mi, mj):
+    """(E*, G*) [Pa] of two materials (mj=None: the same material twice)."""
+    mj = mi if mj is None else mj
+    E = 1.0 / ((1 - mi.poisson_ratio ** 2) / mi.youngs_modulus + (1 - mj.poisson_ratio ** 2) / mj.youngs_modulus)
+    G = 1.0 / ((2 - mi.poisson_ratio) / mi.shear_modulus + (2 - mj.poisson_ratio) / mj.shear_modulus)
+    return E, G
+
+
+def pair_constants(mi, mj, restitution, friction, damping="standard"):
+    """Constants of the evaluator: (2E*, 8G*, c_n coefficient, c_t coefficient, mu).
+
+    The damping coefficients are c = coef sqrt(S m*); ``c_t coefficient`` < 0 signals the
+    paper's c_t = c_n.
+    """
+    E, G = effective_moduli(mi, mj)
+    cn = SQRT56x2 * abs(beta(restitution))
+    ct = cn if damping == "standard" else -1.0
+    return 2.0 * E, 8.0 * G, cn, ct, float(friction)
+
+
+@njit
+def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, sprev,
+                  srr, smm, e2, g8, cn, ct, mu, clamp, dt):
+    """One contact, one step.
+
+    alpha [m] overlap (> 0); n unit normal (from j to i); vh, vp the contact point's
+    relative velocity (i relative to j) at the half step and predicted at the full step
+    [m/s]; h0..h2, sprev the stored delta_t [m] and S_t [N/m]; srr = sqrt(R*) [m^1/2],
+    smm = sqrt(m*) [kg^1/2]; e2 = 2E*, g8 = 8G* [Pa]; cn, ct damping coefficients (ct < 0:
+    c_t = c_n); mu friction; clamp (bool) normal force clamped at zero; dt [s] the
+    displacement increment's step (0: no increment).
+
+    Returns (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz): normal
+    force [N] on i along n (positive repulsive), tangential force on i [N], the new history,
+    the elastic normal force [N], the normal and tangential power dissipated at the
+    predicted velocity [W] (damping; sliding work), the discrete tangential energy
+    dissipated [J] (spring energy lost by sliding, minus the stiffness-change gain), and the
+    "booked" tangential force b [N] whose work is dissipation (the damping force when
+    sticking, the whole tangential force when sliding).  The normal force whose work is
+    dissipation is (fn - fel) n.
+    """
+    sa = math.sqrt(alpha)
+    sra = srr * sa
+    sn = e2 * sra
+    fel = (2.0 / 3.0) * sn * alpha
+    vn = vpx * nx + vpy * ny + vpz * nz
+    cdn = cn * math.sqrt(sn) * smm
+    fn = fel - cdn * vn
+    if clamp and fn < 0.0:
+        fn = 0.0
+    p_n = -(fn - fel) * vn
+    if mu <= 0.0:
+        return fn, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fel, p_n, 0.0, 0.0, 0.0, 0.0, 0.0
+    st = g8 * sra
+    # rotate the stored displacement into the current tangent plane, keeping its length
+    dd_old = h0 * h0 + h1 * h1 + h2 * h2
+    q_t = 0.0
+    if dd_old > 0.0:
+        dn = h0 * nx + h1 * ny + h2 * nz
+        h0 -= dn * nx
+        h1 -= dn * ny
+        h2 -= dn * nz
+        dd = h0 * h0 + h1 * h1 + h2 * h2
+        if dd > 0.0:
+            s = math.sqrt(dd_old / dd)
+            h0 *= s
+            h1 *= s
+            h2 *= s
+            dd = dd_old
+        # a degenerate rotation (delta along n) loses the spring energy
+        q_t = 0.5 * sprev * (dd_old - dd)
+    else:
+        dd = 0.0
+    # half-step tangential velocity -> displacement increment
+    vhn = vhx * nx + vhy * ny + vhz * nz
+    h0 += dt * (vhx - vhn * nx)
+    h1 += dt * (vhy - vhn * ny)
+    h2 += dt * (vhz - vhn * nz)
+    vtx = vpx - vn * nx
+    vty = vpy - vn * ny
+    vtz = vpz - vn * nz
+    fsx = -st * h0
+    fsy = -st * h1
+    fsz = -st * h2
+    fs2 = fsx * fsx + fsy * fsy + fsz * fsz
+    fmax = mu * fn if fn > 0.0 else 0.0
+    if fs2 > fmax * fmax:
+        # Coulomb sliding: scale the spring back to the friction limit, no damping
+        if fs2 > 0.0:
+            s = fmax / math.sqrt(fs2)
+        else:
+            s = 0.0
+        # sliding loss = friction force x slip distance in this step (the tangential
+        # force does no booked work then: its work is what the spring and this loss hold)
+        q_t += fmax * (math.sqrt(fs2) - fmax) / st
+        h0 *= s
+        h1 *= s
+        h2 *= s
+        ftx = fsx * s
+        fty = fsy * s
+        ftz = fsz * s
+        p_t = -(ftx * vtx + fty * vty + ftz * vtz)
+        bx = 0.0
+        by = 0.0
+        bz = 0.0
+    else:
+        cdt = cdn if ct < 0.0 else ct * math.sqrt(st) * smm
+        bx = -cdt * vtx
+        by = -cdt * vty
+        bz = -cdt * vtz
+        ftx = fsx + bx
+        fty = fsy + by
+        ftz = fsz + bz
+        p_t = cdt * (vtx * vtx + vty * vty + vtz * vtz)
+    # spring energy 1/2 S |delta|^2 from (sprev, dd) to (st, dn2), split second-order
+    # (trapezoid) into the stiffness-change part, which the model creates without work
+    # (booked as negative dissipation), and the displacement part, which in a sliding
+    # step is what the spring keeps of the work the tangential force extracted
+    dn2 = h0 * h0 + h1 * h1 + h2 * h2
+    q_t -= 0.25 * (st - sprev) * (dd + dn2)
+    return fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz
+
+
+# ---------------------------------------------------------------- reference formulas
+def hertz_contact_time(mstar, rstar, estar, v):
+    """Hertz contact duration 2.868 (m*^2 / (R* E*^2 v))^(1/5) [s] (elastic, head-on)."""
+    return 2.868265 * (mstar ** 2 / (rstar * estar ** 2 * v)) ** 0.2
+
+
+def hertz_max_overlap(mstar, rstar, estar, v):
+    """Largest overlap (15 m* v^2 / (16 E* sqrt(R*)))^(2/5) [m] of an elastic impact."""
+    return (15.0 * mstar * v ** 2 / (16.0 * estar * math.sqrt(rstar))) ** 0.4
+
+
+def static_overlap(weight, rstar, estar):
+    """Overlap under a static load: (W / ((4/3) E* sqrt(R*)))^(2/3) [m]."""
+    return (weight / (4.0 / 3.0 * estar * math.sqrt(rstar))) ** (2.0 / 3.0)
+
+
+def _dimensionless_impact(e, clamped):
+    from scipy.integrate import solve_ivp
+    g = math.sqrt(5.0) * abs(beta(e))
+
+    def rhs(t, y):
+        a = max(y[0], 0.0)
+        f = a ** 1.5 + g * a ** 0.25 * y[1]
+        if clamped:
+            f = max(f, 0.0)
+        return [y[1], -f, max(f, 0.0)]
+
+    def end(t, y):
+        a = max(y[0], 0.0)
+        return a ** 1.5 + g * a ** 0.25 * y[1] if clamped else y[0]
+    end.terminal, end.direction = True, -1
+    a0 = 1e-9
+    s = solve_ivp(rhs, [a0, 100.0], [a0, 1.0, 0.0], events=end, rtol=1e-12, atol=1e-15,
+                  method="DOP853")
+    return s.y_events[0][0]
+
+
+def model_restitution(e, clamped=False):
+    """The restitution this contact law actually produces for nominal ``e`` (independent of
+    speed, size and stiffness), from the dimensionless normal motion solved to 1e-12:
+    e itself when unclamped; larger when clamped (see the module docstring)."""
+    return float(-_dimensionless_impact(e, clamped)[1])
+
+
+def compressive_impulse_ratio(e):
+    """(Compressive normal impulse) / ((1 + e) m* v_n) of an unclamped impact (>= 1)."""
+    return float(_dimensionless_impact(e, False)[2] / (1.0 + e))

@@ -1,0 +1,30 @@
+"""Named numerical failures of softdem (DESIGN principle 7).
+
+Every exception carries the simulated time, the particle ids involved (the ids of the
+State the simulation was built from) and advice on what to change.
+"""
+
+
+class SimulationError(RuntimeError):
+    """Base class of every numerical failure raised by a softdem Simulation."""
+
+    def __init__(self, message, t=None, particles=()):
+        super().__init__(message)
+        self.t = t
+        self.particles = tuple(int(p) for p in particles)
+
+
+class OverlapError(SimulationError):
+    """A contact overlap grew beyond ``Options.overlap_bound`` times the smaller radius."""
+
+
+class NonFiniteError(SimulationError):
+    """A position, velocity or force became inf or NaN."""
+
+
+class EnergyGrowthError(SimulationError):
+    """The energy held by the bed grew beyond what the floor (and lid) put in."""
+
+
+class NeighbourOverflowError(SimulationError):
+    """The neighbour list needed more entries than it could be given."""

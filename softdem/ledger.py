@@ -1,0 +1,68 @@
+"""Read-only results of a softdem Simulation: the Sample and the energy Ledger
+(field names as README.md's stepping protocol fixes them; SI units)."""
+from __future__ import annotations
+
+from dataclasses import dataclass, asdict
+
+import numpy as np
+
+__all__ = ["Sample", "Ledger"]
+
+
+@dataclass(frozen=True, eq=False)
+class Sample:
+    """The bed at time t.
+
+    t [s]; phase = (f t + phi0 / 2 pi) mod 1 (0 without floor); floor_z, floor_v [m, m/s];
+    x (N, 3) [m] (x, y wrapped into the box, z from the floor's mean level); v (N, 3)
+    [m/s]; w (N, 3) [rad/s]; m (N,) [kg]; r (N,) [m]; box (Lx, Ly, Lz) [m];
+    dissipation (nbins,) cumulative energy dissipated [J] by height of the contact point,
+    or None; dissipation_edges (nbins + 1,) [m] or None.  Arrays are read-only copies.
+    """
+
+    t: float
+    phase: float
+    floor_z: float
+    floor_v: float
+    x: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    m: np.ndarray
+    r: np.ndarray
+    box: tuple
+    dissipation: np.ndarray | None = None
+    dissipation_edges: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Ledger:
+    """Cumulative energies [J] since the state the simulation was built from, and the
+    energies held now and then.
+
+    ``residual = floor_work + lid_work - dissipated - (held - held_initial)``: zero up to
+    the integrator's error, O(dt^2).  The tangential dissipation includes, with a minus
+    sign, the energy the no-slip tangential spring gains when its stiffness grows with the
+    overlap (see ``softdem.contact``).
+    """
+
+    floor_work: float
+    lid_work: float
+    dissipated_pp_normal: float
+    dissipated_pp_tangential: float
+    dissipated_pf_normal: float
+    dissipated_pf_tangential: float
+    kinetic_translational: float
+    kinetic_rotational: float
+    potential: float
+    elastic: float
+    elastic_normal: float
+    elastic_tangential: float
+    held: float
+    held_initial: float
+    dissipated: float
+    residual: float
+    steps: int
+    rebuilds: int
+
+    def to_dict(self):
+        return asdict(self)

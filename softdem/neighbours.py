@@ -1,0 +1,245 @@
+"""Cell list + Verlet (half) neighbour list with a skin, spatial sorting and history carry.
+
+The list is rebuilt when some particle would move more than skin / 2 from where it was at
+the last rebuild (checked on the exact next drift, at a step boundary).  A rebuild
+
+1. wraps periodic coordinates into the box;
+2. bins particles into cells of side >= 2 R_max + skin (open axes clamp to the edge cells,
+   which stays correct) and orders them by cell (a counting sort: the particle arrays are
+   permuted so that neighbours are near in memory; ``ids`` keeps the original numbering);
+3. lists, for each particle a, the particles b > a (new order) closer than
+   R_a + R_b + skin (minimum image on periodic axes): a half list in CSR form
+   (``start``, ``nbr``);
+4. carries the tangential history of every old entry to the new entry of the same pair
+   (the history lives per list entry, so no search happens in the force loop);
+5. splits the rows into chunks with equal numbers of entries (the force loop's unit of
+   parallel work).
+
+Capacity is fixed; when the new list does not fit the rebuild returns the needed size
+without touching the old list, and the caller grows the arrays and retries the same
+rebuild (so growth does not change the arithmetic).  Cost O(N).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ._jit import njit
+
+# column layout of the particle arrays (see simulation.py)
+X, V, W, F, T = 0, 3, 6, 9, 12
+NPA = 15            # pa: x, v, w, f, torque
+R_, M_, IM_, II_ = 0, 1, 2, 3
+NPC = 4             # pc: radius, mass, 1/m, 1/I
+NPH = 8             # ph: floor delta(3), floor S_t, lid delta(3), lid S_t
+NH = 4              # per entry history: delta(3), S_t
+
+
+def grid_shape(box, periodic, cell):
+    """Number of cells per axis (>= 1) with side >= cell."""
+    return np.array([max(1, int(math.floor(L / cell))) for L in box], dtype=np.int64)
+
+
+@njit
+def _cell_of(x, y, z, box, ncell, periodic):
+    c = np.empty(3, np.int64)
+    for a, q in enumerate((x, y, z)):
+        n = ncell[a]
+        k = int(math.floor(q / box[a] * n))
+        if k < 0:
+            k = 0 if not periodic[a] else k % n
+        if k >= n:
+            k = n - 1 if not periodic[a] else k % n
+        c[a] = k
+    return c
+
+
+@njit
+def _axis_neighbours(k, n, periodic, out):
+    """Distinct neighbour cells of cell k along one axis into out; returns their count."""
+    cnt = 0
+    for d in (-1, 0, 1):
+        q = k + d
+        if periodic:
+            q %= n
+        elif q < 0 or q >= n:
+            continue
+        dup = False
+        for u in range(cnt):
+            if out[u] == q:
+                dup = True
+        if not dup:
+            out[cnt] = q
+            cnt += 1
+    return cnt
+
+
+@njit
+def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
+            start, nbr, hist, pair_srr, pair_smm,
+            n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, chunk_bounds):
+    """Rebuild the list (see module docstring).  Returns 0, or the number of entries needed
+    when ``nbr`` is too small (nothing but the periodic wrap has been changed then)."""
+    n = pa.shape[0]
+    lx, ly, lz = box[0], box[1], box[2]
+    # 1. wrap periodic axes
+    for i in range(n):
+        for a in range(3):
+            if periodic[a]:
+                L = box[a]
+                q = pa[i, X + a]
+                if q < 0.0 or q >= L:
+                    q = q - L * math.floor(q / L)
+                    if q >= L:
+                        q -= L
+                    if q < 0.0:
+                        q = 0.0
+                    pa[i, X + a] = q
+    # 2. counting sort by cell
+    nx, ny, nz = ncell[0], ncell[1], ncell[2]
+    nc = nx * ny * nz
+    cstart[:] = 0
+    for i in range(n):
+        c = _cell_of(pa[i, 0], pa[i, 1], pa[i, 2], box, ncell, periodic)
+        cell[i] = (c[2] * ny + c[1]) * nx + c[0]
+        cstart[cell[i] + 1] += 1
+    for c in range(nc):
+        cstart[c + 1] += cstart[c]
+    fill = cstart[:nc].copy()
+    for i in range(n):
+        c = cell[i]
+        perm[fill[c]] = i
+        fill[c] += 1
+    for p in range(n):
+        inv[perm[p]] = p
+    # 3. half list in the new order
+    rmax = 0.0
+    for i in range(n):
+        rmax = max(rmax, pc[i, R_])
+    cap = n_nbr.shape[0]
+    cnt = 0
+    ax = np.empty(3, np.int64)
+    ay = np.empty(3, np.int64)
+    az = np.empty(3, np.int64)
+    hx, hy, hz = 0.5 * lx, 0.5 * ly, 0.5 * lz
+    for a in range(n):
+        n_start[a] = cnt
+        ia = perm[a]
+        c = cell[ia]
+        cx = c % nx
+        cy = (c // nx) % ny
+        cz = c // (nx * ny)
+        kx = _axis_neighbours(cx, nx, periodic[0], ax)
+        ky = _axis_neighbours(cy, ny, periodic[1], ay)
+        kz = _axis_neighbours(cz, nz, periodic[2], az)
+        xa, ya, za, ra = pa[ia, 0], pa[ia, 1], pa[ia, 2], pc[ia, R_]
+        for uz in range(kz):
+            for uy in range(ky):
+                for ux in range(kx):
+                    cc = (az[uz] * ny + ay[uy]) * nx + ax[ux]
+                    for p in range(cstart[cc], cstart[cc + 1]):
+                        if p <= a:
+                            continue
+                        ib = perm[p]
+                        dx = xa - pa[ib, 0]
+                        dy = ya - pa[ib, 1]
+                        dz = za - pa[ib, 2]
+                        if periodic[0]:
+                            if dx > hx:
+                                dx -= lx
+                            elif dx < -hx:
+                                dx += lx
+                        if periodic[1]:
+                            if dy > hy:
+                                dy -= ly
+                            elif dy < -hy:
+                                dy += ly
+                        if periodic[2]:
+                            if dz > hz:
+                                dz -= lz
+                            elif dz < -hz:
+                                dz += lz
+                        rc = ra + pc[ib, R_] + skin
+                        if dx * dx + dy * dy + dz * dz < rc * rc:
+                            if cnt < cap:
+                                n_nbr[cnt] = p
+                            cnt += 1
+        # rows are kept sorted by b for the history search and for determinism
+        lo = n_start[a]
+        hi = min(cnt, cap)
+        for u in range(lo + 1, hi):
+            key = n_nbr[u]
+            v = u - 1
+            while v >= lo and n_nbr[v] > key:
+                n_nbr[v + 1] = n_nbr[v]
+                v -= 1
+            n_nbr[v + 1] = key
+    n_start[n] = cnt
+    if cnt > cap:
+        return cnt
+    # 4. carry history
+    for k in range(cnt):
+        for q in range(4):
+            n_hist[k, q] = 0.0
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            if hist[k, 3] == 0.0 and hist[k, 0] == 0.0 and hist[k, 1] == 0.0 and hist[k, 2] == 0.0:
+                continue
+            a = inv[i]
+            b = inv[nbr[k]]
+            sgn = 1.0
+            if a > b:
+                a, b = b, a
+                sgn = -1.0
+            for u in range(n_start[a], n_start[a + 1]):
+                if n_nbr[u] == b:
+                    n_hist[u, 0] = sgn * hist[k, 0]
+                    n_hist[u, 1] = sgn * hist[k, 1]
+                    n_hist[u, 2] = sgn * hist[k, 2]
+                    n_hist[u, 3] = hist[k, 3]
+                    break
+    # 5. permute particle arrays
+    for arr in (pa, pc, ph):
+        m = arr.shape[1]
+        for p in range(n):
+            for q in range(m):
+                tmp[p, q] = arr[perm[p], q]
+        for p in range(n):
+            for q in range(m):
+                arr[p, q] = tmp[p, q]
+    for p in range(n):
+        tmp[p, 0] = ids[perm[p]]
+    for p in range(n):
+        ids[p] = np.int64(tmp[p, 0])
+    for p in range(n):
+        xref[p, 0] = pa[p, 0]
+        xref[p, 1] = pa[p, 1]
+        xref[p, 2] = pa[p, 2]
+    # 6. install the new list
+    for a in range(n + 1):
+        start[a] = n_start[a]
+    for k in range(cnt):
+        nbr[k] = n_nbr[k]
+        for q in range(4):
+            hist[k, q] = n_hist[k, q]
+    for a in range(n):
+        ra, ma = pc[a, R_], pc[a, M_]
+        for k in range(start[a], start[a + 1]):
+            b = nbr[k]
+            rb, mb = pc[b, R_], pc[b, M_]
+            pair_srr[k] = math.sqrt(ra * rb / (ra + rb))
+            pair_smm[k] = math.sqrt(ma * mb / (ma + mb))
+    # 7. chunks with equal work (entries + 1 per row)
+    nch = chunk_bounds.shape[0] - 1
+    total = cnt + n
+    chunk_bounds[0] = 0
+    c = 1
+    for a in range(n):
+        while c < nch and (start[a + 1] + a + 1) * nch >= c * total:
+            chunk_bounds[c] = a + 1
+            c += 1
+    while c <= nch:
+        chunk_bounds[c] = n
+        c += 1
+    return 0

@@ -1,0 +1,108 @@
+"""Numerical options of a softdem run (frozen, validated; SI units)."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .scene import _bad
+
+__all__ = ["Options"]
+
+DAMPING = ("standard", "paper")
+
+
+@dataclass(frozen=True)
+class Options:
+    """How to integrate a Scene.
+
+    Parameters
+    ----------
+    dt : float or None
+        Time step [s], > 0.  None: 0.2 x the Rayleigh time of the particles; a larger step
+        is allowed but warns (``Simulation`` issues a ``RuntimeWarning``).
+    skin : float or None
+        Verlet skin [m], > 0; the list is rebuilt when a particle has moved skin / 2.
+        None: 0.25 x the largest radius.
+    damping : {"standard", "paper"}
+        Tangential damping: "standard" c_t = 2 sqrt(5/6) |beta| sqrt(S_t m*);
+        "paper" c_t = c_n (the paper's eq. 10).
+    normal_clamp : bool
+        False (default): the normal force may turn tensile at the end of a damped contact
+        (this reproduces the nominal restitution exactly); True: clamped at zero (gives a
+        larger restitution, see ``softdem.contact``).
+    dissipation_edges : array_like or None
+        Increasing z bin edges [m] (floor-mean frame) for the dissipation by the height of
+        the contact point; None: not booked.
+    overlap_bound : float
+        Largest overlap allowed, as a fraction of the smaller radius, in (0, 1]; beyond it
+        the run stops with ``OverlapError``.
+    energy_tolerance : float
+        The energy watchdog fires when the held energy exceeds what the floor put in by more
+        than this fraction of the energy scale (held + flowed), > 0.
+    threads : int or None
+        numba threads, >= 1; None: numba's default (all cores).
+    chunks : int or None
+        Number of force-accumulation chunks (each with its own buffer, summed in a fixed
+        order), >= 1.  The arithmetic depends on ``chunks`` only, not on ``threads``: runs
+        with equal ``chunks`` are bit-identical whatever the thread count.  None:
+        max(2, threads).
+    neighbour_capacity : int or None
+        Initial capacity of the neighbour list (entries); None: a packing bound.  It grows
+        automatically when a rebuild needs more.
+    """
+
+    dt: float | None = None
+    skin: float | None = None
+    damping: str = "standard"
+    normal_clamp: bool = False
+    dissipation_edges: tuple | None = None
+    overlap_bound: float = 0.05
+    energy_tolerance: float = 0.05
+    threads: int | None = None
+    chunks: int | None = None
+    neighbour_capacity: int | None = None
+
+    def __post_init__(self):
+        o = "Options"
+        for name in ("dt", "skin"):
+            v = getattr(self, name)
+            if v is not None:
+                try:
+                    fv = float(v)
+                except (TypeError, ValueError):
+                    raise _bad(o, name, v, "> 0 [s]" if name == "dt" else "> 0 [m]") from None
+                if not (math.isfinite(fv) and fv > 0):
+                    raise _bad(o, name, v, "> 0 [s] or None" if name == "dt" else "> 0 [m] or None")
+                object.__setattr__(self, name, fv)
+        if self.damping not in DAMPING:
+            raise _bad(o, "damping", self.damping, f"one of {DAMPING}")
+        object.__setattr__(self, "normal_clamp", bool(self.normal_clamp))
+        if self.dissipation_edges is not None:
+            e = np.asarray(self.dissipation_edges, dtype=np.float64).reshape(-1)
+            if e.size < 2 or not np.all(np.isfinite(e)) or np.any(np.diff(e) <= 0):
+                raise _bad(o, "dissipation_edges", self.dissipation_edges,
+                           "at least two finite, strictly increasing heights [m]")
+            object.__setattr__(self, "dissipation_edges", tuple(float(x) for x in e))
+        b = float(self.overlap_bound)
+        if not (0.0 < b <= 1.0):
+            raise _bad(o, "overlap_bound", self.overlap_bound, "in (0, 1] (fraction of a radius)")
+        object.__setattr__(self, "overlap_bound", b)
+        tol = float(self.energy_tolerance)
+        if not (tol > 0 and math.isfinite(tol)):
+            raise _bad(o, "energy_tolerance", self.energy_tolerance, "> 0")
+        object.__setattr__(self, "energy_tolerance", tol)
+        for name in ("threads", "chunks", "neighbour_capacity"):
+            v = getattr(self, name)
+            if v is not None:
+                if isinstance(v, bool) or int(v) != v or int(v) < 1:
+                    raise _bad(o, name, v, "an integer >= 1 or None")
+                object.__setattr__(self, name, int(v))
+
+    def to_dict(self):
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in self.__dict__.items()}
+
+    @classmethod
+    def from_dict(cls, d):
+        return cls(**d)

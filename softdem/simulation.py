@@ -1,0 +1,465 @@
+"""The softdem stepping object (README's stepping protocol; DESIGN principle 5).
+
+``Simulation(scene, state, options)`` validates, packs the scene into plain arrays, builds
+the neighbour list, evaluates the initial forces and then advances with the compiled loop
+of ``softdem._kernel``.  Internally particles are kept in cell order (``ids`` maps back);
+everything the public layer returns is in the order of the State it was built from.
+"""
+from __future__ import annotations
+
+import json
+import math
+import warnings
+
+import numba
+import numpy as np
+
+from . import _kernel as K
+from .contact import pair_constants
+from .errors import (EnergyGrowthError, NeighbourOverflowError, NonFiniteError,
+                     OverlapError)
+from .ledger import Ledger, Sample
+from .neighbours import NPA, NPC, NPH, grid_shape, rebuild
+from .options import Options
+from .scene import Scene
+from .state import State, _atomic_savez
+from ._jit import njit
+
+__all__ = ["Simulation"]
+
+_FORMAT = 1
+# arrays that make up the full dynamic state (saved and restored verbatim)
+_DYN = ("pa", "pc", "ph", "ids", "xref", "start", "nbr", "hist", "esrr", "esmm",
+        "bounds", "pbounds", "fb", "acc", "dh", "dmax", "counters", "led", "plast",
+        "pfirst")
+
+
+@njit
+def _insert_history(ids, start, nbr, hist, pairs, phist):
+    n = ids.shape[0]
+    inv = np.empty(n, np.int64)
+    for a in range(n):
+        inv[ids[a]] = a
+    lost = 0
+    for p in range(pairs.shape[0]):
+        a = inv[pairs[p, 0]]
+        b = inv[pairs[p, 1]]
+        sgn = 1.0
+        if a > b:
+            a, b = b, a
+            sgn = -1.0
+        found = False
+        for k in range(start[a], start[a + 1]):
+            if nbr[k] == b:
+                for q in range(3):
+                    hist[k, q] = sgn * phist[p, q]
+                hist[k, 3] = phist[p, 3]
+                found = True
+                break
+        if not found:
+            lost += 1
+    return lost
+
+
+def _capacity_bound(r, skin):
+    rmin, rmax = float(r.min()), float(r.max())
+    rc = 2.0 * rmax + skin
+    per = ((rc + rmin) / (0.95 * rmin)) ** 3
+    n = r.size
+    return int(min(n * (n - 1) // 2, n * per / 2.0 + n)) + 16
+
+
+class Simulation:
+    """Hertz-Mindlin soft-sphere DEM of a Scene from a State (see README's protocol).
+
+    Parameters
+    ----------
+    scene : Scene
+    state : State
+    options : Options or None
+    """
+
+    def __init__(self, scene: Scene, state: State, options: Options | None = None):
+        if not isinstance(scene, Scene):
+            raise ValueError(f"Simulation.scene = {scene!r}: allowed a softdem.Scene")
+        if not isinstance(state, State) or state.n != scene.n:
+            raise ValueError(f"Simulation.state: allowed a softdem.State with {scene.n} particles")
+        options = Options() if options is None else options
+        if not isinstance(options, Options):
+            raise ValueError(f"Simulation.options = {options!r}: allowed softdem.Options or None")
+        self.scene, self.options = scene, options
+        self._setup(scene, options)
+        self._pack_state(state)
+        self.t_origin = state.t
+        st = self._rebuild_initial()
+        lost = _insert_history(self.ids, self.start, self.nbr, self.hist,
+                               np.ascontiguousarray(state.pairs),
+                               np.ascontiguousarray(state.pair_history))
+        if lost:
+            warnings.warn(f"{lost} contact histories of the State had no contact in the "
+                          "neighbour list and were dropped", RuntimeWarning, stacklevel=2)
+        st = K.initial_forces(self.pa, self.pc, self.pv, self.ph, self.xref, self.start,
+                              self.nbr, self.hist, self.esrr, self.esmm, self.bounds,
+                              self.pbounds, self.fb, self.pfb, self.acc, self.acc2, self.dh,
+                              self.diag, self.bad,
+                              self.dmax, self.box, self.periodic, self.prm, self.iprm,
+                              self.edges, self.t_origin, self.plast, self.out)
+        self._raise_status(st)
+        self.pfirst = self.plast.copy()
+        self.dh[:] = 0.0
+        self.dmax[:] = 0.0
+        self.held_initial = self._held()
+
+    # ------------------------------------------------------------------ set-up
+    def _setup(self, scene, opts):
+        r = scene.radius
+        n = scene.n
+        self.n = n
+        rmax = float(r.max())
+        t_r = scene.rayleigh_time()
+        dt = opts.dt if opts.dt is not None else 0.2 * t_r
+        if dt > 0.2 * t_r * (1 + 1e-9):
+            warnings.warn(f"Options.dt = {dt:.3g} s exceeds 0.2 x the Rayleigh time "
+                          f"({0.2 * t_r:.3g} s): contacts may be under-resolved",
+                          RuntimeWarning, stacklevel=3)
+        self.dt = dt
+        skin = opts.skin if opts.skin is not None else 0.25 * rmax
+        self.skin = skin
+        box = scene.box
+        for name, L, p in (("lx", box.lx, box.periodic[0]), ("ly", box.ly, box.periodic[1]),
+                           ("lz", box.lz, box.periodic[2])):
+            if p and L < 2.0 * (2.0 * rmax + skin):
+                raise ValueError(f"Scene.box.{name} = {L:g} is invalid for a periodic axis: "
+                                 f"allowed >= 2 (2 R_max + skin) = {2 * (2 * rmax + skin):g} m "
+                                 "(minimum image); reduce Options.skin or enlarge the box")
+        self.threads = opts.threads if opts.threads is not None else 1
+        self.threads = max(1, min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
+        nch = opts.chunks if opts.chunks is not None else max(2, self.threads)
+        self.rot = scene.frictional
+        fm = scene.floor_material
+        pp = pair_constants(scene.material, None, scene.material.restitution,
+                            scene.material.friction, opts.damping)
+        pf = pair_constants(scene.material, fm, fm.restitution, fm.friction, opts.damping)
+        prm = np.zeros(K.NPRM)
+        prm[K.P_DT], prm[K.P_G], prm[K.P_SKIN], prm[K.P_OB] = dt, scene.gravity, skin, opts.overlap_bound
+        prm[K.P_PP:K.P_PP + 5] = pp
+        prm[K.P_PF:K.P_PF + 5] = pf
+        fl = scene.floor
+        if fl is not None:
+            prm[K.P_A], prm[K.P_OM], prm[K.P_PH] = fl.amplitude, fl.omega, fl.phase
+        prm[K.P_LID] = scene.lid if scene.lid is not None else 0.0
+        iprm = np.zeros(K.NIPRM, np.int64)
+        iprm[K.I_FLOOR] = fl is not None
+        iprm[K.I_LID] = scene.lid is not None
+        iprm[K.I_ROT] = self.rot
+        iprm[K.I_CLAMP] = opts.normal_clamp
+        if opts.dissipation_edges is not None:
+            self.edges = np.array(opts.dissipation_edges, dtype=np.float64)
+            iprm[K.I_NBIN] = self.edges.size - 1
+        else:
+            self.edges = np.zeros(1)
+        self.prm, self.iprm = prm, iprm
+        self.box = np.array(box.lengths, dtype=np.float64)
+        self.periodic = np.array(box.periodic, dtype=np.bool_)
+        self.ncell = grid_shape(box.lengths, box.periodic, 2.0 * rmax + skin)
+        cap = opts.neighbour_capacity or _capacity_bound(r, skin)
+        self._alloc_list(cap)
+        self.start = np.zeros(n + 1, np.int64)
+        self.n_start = np.zeros(n + 1, np.int64)
+        self.perm = np.zeros(n, np.int64)
+        self.inv = np.zeros(n, np.int64)
+        self.cell = np.zeros(n, np.int64)
+        self.cstart = np.zeros(int(np.prod(self.ncell)) + 1, np.int64)
+        self.tmp = np.zeros((n, NPA))
+        self.bounds = np.zeros(nch + 1, np.int64)
+        self.pbounds = np.array([(c * n) // nch for c in range(nch + 1)], np.int64)
+        self.fb = np.zeros((nch, n, K.NB))
+        self.pfb = np.zeros((n, 6))
+        self.acc = np.zeros((nch, K.NACC))
+        self.acc2 = np.zeros((nch, 4))
+        self.dh = np.zeros((nch, max(1, int(iprm[K.I_NBIN]))))
+        self.diag = np.zeros((nch, 4))
+        self.bad = np.full(nch, -1, np.int64)
+        self.dmax = np.zeros(nch)
+        self.pv = np.zeros((n, 6))
+        self.xref = np.zeros((n, 3))
+        self.counters = np.zeros(2, np.int64)
+        self.led = np.zeros(K.NPOW)
+        self.plast = np.zeros(K.NACC)
+        self.pfirst = np.zeros(K.NACC)
+        self.out = np.zeros(8)
+
+    def _alloc_list(self, cap):
+        self.nbr = np.zeros(cap, np.int64)
+        self.hist = np.zeros((cap, 4))
+        self.esrr = np.zeros(cap)
+        self.esmm = np.zeros(cap)
+        self.n_nbr = np.zeros(cap, np.int64)
+        self.n_hist = np.zeros((cap, 4))
+
+    def _grow_list(self, need):
+        cap = int(need * 1.25) + 64
+        old = (self.nbr, self.hist, self.esrr, self.esmm)
+        self._alloc_list(cap)
+        m = old[0].shape[0]
+        self.nbr[:m], self.hist[:m], self.esrr[:m], self.esmm[:m] = old
+
+    def _pack_state(self, state):
+        sc = self.scene
+        n = self.n
+        m = sc.mass
+        r = sc.radius
+        self.pa = np.zeros((n, NPA))
+        self.pa[:, 0:3] = state.x
+        self.pa[:, 3:6] = state.v
+        self.pa[:, 6:9] = state.w
+        self.pc = np.zeros((n, NPC))
+        self.pc[:, 0] = r
+        self.pc[:, 1] = m
+        self.pc[:, 2] = 1.0 / m
+        self.pc[:, 3] = 1.0 / (0.4 * m * r ** 2)
+        self.ph = np.zeros((n, NPH))
+        self.ph[:, 0:4] = state.floor_history
+        self.ph[:, 4:8] = state.lid_history
+        self.ids = np.arange(n, dtype=np.int64)
+
+    def _rebuild(self):
+        return rebuild(self.pa, self.pc, self.ph, self.ids, self.xref, self.box,
+                       self.periodic, self.ncell, self.skin, self.start, self.nbr,
+                       self.hist, self.esrr, self.esmm, self.n_start, self.n_nbr,
+                       self.n_hist, self.perm, self.inv, self.cell, self.cstart, self.tmp,
+                       self.bounds)
+
+    def _rebuild_initial(self):
+        while True:
+            need = self._rebuild()
+            if need == 0:
+                return 0
+            self._grow_list(need)
+
+    # ------------------------------------------------------------------ stepping
+    @property
+    def t(self):
+        """Current simulated time [s]."""
+        return self.t_origin + int(self.counters[0]) * self.dt
+
+    @property
+    def steps(self):
+        return int(self.counters[0])
+
+    def advance_to(self, t):
+        """Integrate to the step-grid time nearest ``t`` [s] (t_0 + k dt, within 1e-6 dt;
+        otherwise the first grid time after t).  Returns 0; raises a
+        ``softdem.SimulationError`` subclass on numerical failure."""
+        k = (float(t) - self.t_origin) / self.dt
+        kr = round(k)
+        target = int(kr) if abs(k - kr) < 1e-6 else int(math.ceil(k))
+        nsteps = target - int(self.counters[0])
+        if nsteps < 0:
+            raise ValueError(f"advance_to(t = {t!r}): allowed t >= the current time {self.t!r}")
+        if nsteps == 0:
+            return 0
+        kern = K.advance_parallel if self.threads > 1 else K.advance_serial
+        prev = numba.get_num_threads()
+        numba.set_num_threads(self.threads)
+        try:
+            while nsteps > 0:
+                st = kern(nsteps, self.pa, self.pc, self.pv, self.ph, self.ids, self.xref,
+                          self.start, self.nbr, self.hist, self.esrr, self.esmm,
+                          self.n_start, self.n_nbr, self.n_hist, self.perm, self.inv,
+                          self.cell, self.cstart, self.tmp, self.bounds, self.pbounds,
+                          self.fb, self.pfb, self.acc, self.acc2, self.dh, self.diag,
+                          self.bad, self.dmax,
+                          self.box, self.periodic, self.ncell, self.prm, self.iprm,
+                          self.edges, self.counters, self.led, self.plast, self.out)
+                nsteps -= int(self.out[0])
+                if st == K.OVERFLOW:
+                    need = int(self.out[2])
+                    if need > 50 * self.n * self.n:
+                        raise NeighbourOverflowError(
+                            f"neighbour list needs {need} entries at t = {self.t:.6g} s; "
+                            "the bed has collapsed or Options.skin is far too large",
+                            t=self.t)
+                    self._grow_list(need)
+                    continue
+                self._raise_status(st)
+        finally:
+            numba.set_num_threads(prev)
+        self._energy_watchdog()
+        return 0
+
+    def _raise_status(self, st):
+        if st == K.OK:
+            return
+        t = self.t
+        if st == K.OVERLAP:
+            a = int(self.out[3])
+            b = int(self.out[4])
+            ids = [int(self.ids[a])] + ([int(self.ids[b])] if b >= 0 else [])
+            other = {-1: "the floor", -2: "the lid"}.get(b, f"particle {ids[-1]}")
+            raise OverlapError(
+                f"overlap {self.out[5]:.3g} x radius between particle {ids[0]} and {other} "
+                f"at t = {t:.6g} s exceeds Options.overlap_bound = {self.options.overlap_bound}: "
+                f"reduce the time step (dt = {self.dt:.3g} s), check the initial positions, "
+                "or raise the stiffness", t=t, particles=ids)
+        if st == K.NONFINITE:
+            a = int(self.out[3])
+            raise NonFiniteError(
+                f"non-finite velocity of particle {int(self.ids[a])} at t = {t:.6g} s: the "
+                f"integration is unstable; reduce the time step (dt = {self.dt:.3g} s)",
+                t=t, particles=[int(self.ids[a])])
+        raise RuntimeError(f"softdem kernel returned unknown status {st}")
+
+    def _energy_watchdog(self):
+        L = self.ledger
+        e = np.zeros(5)
+        growth = -L.residual
+        scale = (abs(L.floor_work) + abs(L.lid_work) + abs(L.dissipated)
+                 + abs(L.potential - self._pot0) + L.kinetic_translational
+                 + L.kinetic_rotational + L.elastic + self._kin0 + 1e-300)
+        if growth > self.options.energy_tolerance * scale:
+            v = np.linalg.norm(self.pa[:, 3:6], axis=1)
+            worst = [int(self.ids[i]) for i in np.argsort(v)[-3:][::-1]]
+            raise EnergyGrowthError(
+                f"the bed holds {growth:.3g} J more than the floor put in minus what was "
+                f"dissipated, at t = {self.t:.6g} s ({growth / scale:.2%} of the energy "
+                f"scale, tolerance {self.options.energy_tolerance:.2%}): the integration is "
+                f"unstable; reduce the time step (dt = {self.dt:.3g} s); fastest particles {worst}",
+                t=self.t, particles=worst)
+
+    # ------------------------------------------------------------------ reading
+    def _energies(self):
+        e = np.zeros(5)
+        K.energies(self.pa, self.pc, self.ph, self.start, self.nbr, self.hist, self.esrr,
+                   self.box, self.periodic, self.prm, self.iprm, self.t, e)
+        return e
+
+    def _held(self):
+        e = self._energies()
+        self._pot0 = e[2]
+        self._kin0 = e[0] + e[1] + e[3] + e[4]
+        return float(e.sum())
+
+    @property
+    def ledger(self) -> Ledger:
+        """The energy ledger now (see ``softdem.Ledger``)."""
+        e = self._energies()
+        hd = 0.5 * self.dt
+        f = [float(self.led[q] - hd * self.plast[q] + hd * self.pfirst[q]) for q in range(K.NPOW)]
+        if self.counters[0] == 0:
+            f = [0.0] * K.NPOW
+        held = float(e.sum())
+        diss = f[1] + f[2] + f[3] + f[4]
+        return Ledger(floor_work=f[0], lid_work=0.0, dissipated_pp_normal=f[1],
+                      dissipated_pp_tangential=f[2], dissipated_pf_normal=f[3],
+                      dissipated_pf_tangential=f[4], kinetic_translational=float(e[0]),
+                      kinetic_rotational=float(e[1]), potential=float(e[2]),
+                      elastic=float(e[3] + e[4]), elastic_normal=float(e[3]),
+                      elastic_tangential=float(e[4]), held=held,
+                      held_initial=self.held_initial, dissipated=diss,
+                      residual=f[0] - diss - (held - self.held_initial),
+                      steps=int(self.counters[0]), rebuilds=int(self.counters[1]))
+
+    @property
+    def floor_force(self):
+        """Vertical force of the floor on the particles at the last step [N]."""
+        return float(self.plast[K.A_FFLOOR])
+
+    @property
+    def lid_force(self):
+        """Vertical force of the lid on the particles at the last step [N] (<= 0)."""
+        return float(self.plast[K.A_FLID])
+
+    def _order(self):
+        return np.argsort(self.ids, kind="stable")
+
+    def sample(self) -> Sample:
+        """A read-only Sample of the bed now (README's protocol)."""
+        o = self._order()
+        t = self.t
+        x = self.pa[o, 0:3].copy()
+        for a in range(2):
+            if self.periodic[a]:
+                L = self.box[a]
+                x[:, a] = np.mod(x[:, a], L)
+                x[:, a][x[:, a] >= L] = 0.0
+        fl = self.scene.floor
+        if fl is not None:
+            zf, vf = float(fl.position(t)), float(fl.velocity(t))
+            phase = (fl.frequency * t + fl.phase / (2 * math.pi)) % 1.0
+        else:
+            zf = vf = phase = 0.0
+        arrs = dict(x=x, v=self.pa[o, 3:6].copy(), w=self.pa[o, 6:9].copy(),
+                    m=self.pc[o, 1].copy(), r=self.pc[o, 0].copy())
+        dis = edges = None
+        if self.iprm[K.I_NBIN] > 0:
+            dis = self.dh.sum(axis=0)
+            edges = self.edges.copy()
+            dis.setflags(write=False)
+            edges.setflags(write=False)
+        for a in arrs.values():
+            a.setflags(write=False)
+        return Sample(t=t, phase=float(phase), floor_z=zf, floor_v=vf, box=tuple(self.box),
+                      dissipation=dis, dissipation_edges=edges, **arrs)
+
+    def state(self) -> State:
+        """The State now, with its contact history, in the original particle order."""
+        o = self._order()
+        pairs, hist = [], []
+        ids = self.ids
+        for a in range(self.n):
+            for k in range(self.start[a], self.start[a + 1]):
+                h = self.hist[k]
+                if h[3] != 0.0 or np.any(h[:3] != 0.0):
+                    i, j = int(ids[a]), int(ids[self.nbr[k]])
+                    if i < j:
+                        pairs.append((i, j))
+                        hist.append(h.copy())
+                    else:
+                        pairs.append((j, i))
+                        hist.append(np.r_[-h[:3], h[3]])
+        return State(x=self.pa[o, 0:3], v=self.pa[o, 3:6], w=self.pa[o, 6:9], t=self.t,
+                     pairs=np.array(pairs, np.int64).reshape(-1, 2),
+                     pair_history=np.array(hist).reshape(-1, 4),
+                     floor_history=self.ph[o, 0:4], lid_history=self.ph[o, 4:8])
+
+    # ------------------------------------------------------------------ persistence
+    def save(self, path):
+        """Write the full state (``.npz``, atomic) so that ``Simulation.load`` continues
+        bit-identically (same ``chunks``)."""
+        meta = dict(format=_FORMAT, scene=self.scene.to_dict(), options=self.options.to_dict(),
+                    t_origin=self.t_origin, held_initial=self.held_initial,
+                    pot0=self._pot0, kin0=self._kin0)
+        arrays = {k: getattr(self, k) for k in _DYN}
+        _atomic_savez(path, meta=np.array(json.dumps(meta)), radius=self.scene.radius,
+                      density=self.scene.density, **arrays)
+
+    @classmethod
+    def load(cls, path) -> "Simulation":
+        """Rebuild a Simulation written by ``save``."""
+        with np.load(path, allow_pickle=False) as d:
+            meta = json.loads(str(d["meta"]))
+            if meta.get("format") != _FORMAT:
+                raise ValueError(f"{path}: not a softdem checkpoint of format {_FORMAT}")
+            scene = Scene.from_dict(meta["scene"], d["radius"], d["density"])
+            opts = Options.from_dict(meta["options"])
+            self = cls.__new__(cls)
+            self.scene, self.options = scene, opts
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                self._setup(scene, opts)
+            cap = d["nbr"].shape[0]
+            if cap != self.nbr.shape[0]:
+                self._alloc_list(cap)
+            for k in _DYN:
+                a = getattr(self, k)
+                src = d[k]
+                if a.shape != src.shape:
+                    a = np.empty_like(src)
+                    setattr(self, k, a)
+                a[...] = src
+            self.t_origin = float(meta["t_origin"])
+            self.held_initial = float(meta["held_initial"])
+            self._pot0 = float(meta["pot0"])
+            self._kin0 = float(meta["kin0"])
+        return self
