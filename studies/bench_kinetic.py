@@ -3,10 +3,11 @@
 One solve: the paper's bed (N = 1440, d = 12 mm, e = 0.25, 80 mm x 80 mm, A = 1 mm,
 f = 100 Hz) with the chosen closure set, best of ``--repeat`` runs after one warm-up.
 Sweep: a 10 x 10 grid of A geometric in [0.5, 5] mm and f uniform in [10, 100] Hz (100
-cases; 99 distinct A f: 5 mm x 10 Hz and 0.5 mm x 100 Hz share one solve), solved by
-``kinetic.sweep`` (continuation in A f, each solve starting from the previous one).  Targets: one solve < 50 ms, the
-sweep < 3 s on one core.  Prints a table and returns 0 when both targets are met, 1 if
-not (2 on bad arguments).
+cases; 99 distinct A f, since 5 mm x 10 Hz and 0.5 mm x 100 Hz share one solve), solved
+by ``kinetic.sweep`` (continuation in A f, each solve starting from the previous one).
+Targets on one idle core: one solve < 50 ms, the sweep < 3 s (wall-clock timings, so a
+loaded machine reads slower).  Prints a table and returns 0 when both targets are met, 1
+if not (2 on bad arguments).
 """
 
 from __future__ import annotations
