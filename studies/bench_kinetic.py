@@ -38,6 +38,12 @@ def main(argv: list[str]) -> int:
         return int(exc.code or 0) if exc.code in (0, None) else 2
     import kinetic
 
+    try:
+        kinetic.get_closure(args.closure)
+        kinetic.Options(tol=args.tol)
+    except ValueError as exc:
+        print(f"bench kinetic: {exc}")
+        return 2
     kw = dict(PAPER, closure=args.closure, tol=args.tol)
     kinetic.solve(**kw, A=1e-3, f=100.0)  # warm-up (imports, caches)
     times, last = [], None
