@@ -32,15 +32,23 @@ BASE = dict(n=100, youngs_modulus=1e8, restitution=0.25, friction=0.9, floor_res
             Gamma=4.0, frequency=30.0, amplitude=None)
 
 
-def lattice_positions(n, radius, box, spacing=1.2, z0=None):
-    """A loose simple-cubic lattice of ``n`` centres (spacing ``spacing`` d) above the floor [m]."""
+def lattice_positions(n, radius, box, spacing=1.2, z0=None, seed=0):
+    """A loose simple-cubic lattice of ``n`` centres (spacing ``spacing`` d) above the floor [m].
+
+    Each centre is displaced at random in x and y by up to a quarter of the gap between
+    neighbours (no overlap possible): a perfect lattice would keep its columns identical
+    copies of each other and move as rigid layers.
+    """
     lx, ly, _ = box
     a = 2 * radius * spacing
     nx, ny = max(1, int(lx // a)), max(1, int(ly // a))
     k = np.arange(n)
     ix, iy, iz = k % nx, (k // nx) % ny, k // (nx * ny)
     z0 = 2 * radius if z0 is None else z0
-    return np.column_stack([(ix + 0.5) * lx / nx, (iy + 0.5) * ly / ny, z0 + iz * a])
+    gap = min(lx / nx, ly / ny) - 2 * radius
+    jitter = np.random.default_rng(seed).uniform(-0.25, 0.25, (n, 2)) * max(gap, 0.0)
+    return np.column_stack([(ix + 0.5) * lx / nx + jitter[:, 0], (iy + 0.5) * ly / ny + jitter[:, 1],
+                            z0 + iz * a])
 
 
 def matrix(full=False):
