@@ -4,6 +4,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import numpy as np
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -41,10 +42,19 @@ def plot_profiles(tables: dict, path, kinetic: dict | None = None, title=""):
         ax[1].plot(k["eta"], z, "k-", lw=1.5, label=f"kinetic ({label})")
         ax[2].plot(k["gamma"], z, "k-", lw=1.5, label=f"kinetic ({label})")
     ax[0].set_xscale("log")
+    # a kinetic plug has T falling by tens of orders of magnitude: keep the particles' range
+    vals = np.concatenate([np.asarray(t[c], float) for t in tables.values() for c in ("Ek", "T")])
+    vals = vals[np.isfinite(vals) & (vals > 0)]
+    if vals.size:
+        ax[0].set_xlim(vals.min() / 10, vals.max() * 10)
+    gam = np.concatenate([np.asarray(t["gamma"], float) for t in tables.values()])
+    gam = gam[np.isfinite(gam) & (gam > 0)]
     ax[0].set_xlabel("Ek, T [J]")
     ax[1].set_xlabel("volume fraction eta")
     ax[2].set_xlabel("dissipation rate gamma [W/m^3]")
     ax[2].set_xscale("log")
+    if gam.size:
+        ax[2].set_xlim(gam.min() / 10, gam.max() * 10)
     ax[0].set_ylabel("z / d")
     for a in ax:
         a.legend(fontsize=7)
