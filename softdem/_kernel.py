@@ -1,21 +1,25 @@
 """The compiled stepping loop of softdem (private: plain arrays and scalars only).
 
-One step of velocity Verlet with a predicted velocity for the velocity-dependent forces
-(damping), kick-drift-force-kick:
+One step of velocity Verlet, kick-drift-force-kick, as LAMMPS / LIGGGHTS ``nve/sphere``:
 
     v_h   = v_k + (dt/2) a_k,        x_{k+1} = x_k + dt v_h,
-    v_p   = v_h + (dt/2) a_k         (= v_k + dt a_k, the predicted v_{k+1}),
-    a_{k+1} = a(x_{k+1}, v_p),       v_{k+1} = v_h + (dt/2) a_{k+1},
+    a_{k+1} = a(x_{k+1}, v_h),       v_{k+1} = v_h + (dt/2) a_{k+1},
 
-and the same for the spins when some friction is nonzero.  Using v_p rather than v_h
-in the damping keeps the scheme second order (v_p - v_{k+1} = O(dt^2)).
+and the same for the spins when some friction is nonzero.  The velocity-dependent forces
+(damping; the tangential displacement increment dt v_t) use the half-step velocity v_h:
+second order for the elastic forces, first order in the damping force, but stable up to
+c dt / m < 2 (a predicted v_{k+1} = v_h + (dt/2) a_k would make the damping second order
+but halves that limit, and the rotational damping of a sphere with many frictional
+contacts, the paper's bed with G = 1e8, then goes unstable at dt = 0.2 t_R).
 
-The energy ledger uses the identity of this scheme: the kinetic energy gained in a run
-is, up to O(dt^2), the sum over steps of dt F_k . v_k for every force, i.e. the trapezoid
-rule at full steps.  Each booked power P (floor work, damping, sliding) is summed as
-dt P_k at every step; the ledger adds the end corrections dt/2 (P_0 - P_last) when it is
-read.  Discrete amounts (the spring-energy bookings of ``contact.hertz_mindlin``) are
-added as they occur.
+The energy ledger uses an exact identity of this scheme: the kinetic energy a force F_k
+applied at step k adds is dt F_k . v_k (its two half kicks), so the work of every
+dissipative force is booked exactly as dt F_k . v_{k+1} after the second kick (per
+particle, so that pair forces need no second pass), and the floor work as
+dt F_floor . s'(t_k).  The ledger adds the end corrections dt/2 (P_0 - P_last) when it is
+read (the first and last steps carry half weight).  Discrete amounts (the spring-energy
+bookings of ``contact.hertz_mindlin``) are added as they occur.  What remains in the
+residual is the integrator's error on the elastic energy, O(dt^2).
 
 Parallelism: the force loop runs over ``chunks`` (contiguous row ranges with equal work),
 each writing its own force buffer and ledger partials, summed afterwards in a fixed
@@ -87,9 +91,7 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
         xa, ya, za = pa[a, 0], pa[a, 1], pa[a, 2]
         ra = pc[a, R_]
         vhax, vhay, vhaz = pa[a, V], pa[a, V + 1], pa[a, V + 2]
-        vpax, vpay, vpaz = pv[a, 0], pv[a, 1], pv[a, 2]
         whax, whay, whaz = pa[a, W], pa[a, W + 1], pa[a, W + 2]
-        wpax, wpay, wpaz = pv[a, 3], pv[a, 4], pv[a, 5]
         fax = 0.0
         fay = 0.0
         faz = 0.0
@@ -154,28 +156,20 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
                     diag[c, 1] = a
                     diag[c, 2] = b
                     diag[c, 3] = alpha / min(ra, rb)
-            vpx = vpax - pv[b, 0]
-            vpy = vpay - pv[b, 1]
-            vpz = vpaz - pv[b, 2]
-            vhx = 0.0
-            vhy = 0.0
-            vhz = 0.0
+            # relative velocity of the contact point (half-step velocities):
+            # v_i - v_j - (R_i w_i + R_j w_j) x n
+            vhx = vhax - pa[b, V]
+            vhy = vhay - pa[b, V + 1]
+            vhz = vhaz - pa[b, V + 2]
             if rot:
-                # contact point velocity: v_i - v_j - (R_i w_i + R_j w_j) x n
-                sx = ra * wpax + rb * pv[b, 3]
-                sy = ra * wpay + rb * pv[b, 4]
-                sz = ra * wpaz + rb * pv[b, 5]
-                vpx -= sy * nz - sz * ny
-                vpy -= sz * nx - sx * nz
-                vpz -= sx * ny - sy * nx
                 sx = ra * whax + rb * pa[b, W]
                 sy = ra * whay + rb * pa[b, W + 1]
                 sz = ra * whaz + rb * pa[b, W + 2]
-                vhx = vhax - pa[b, V] - (sy * nz - sz * ny)
-                vhy = vhay - pa[b, V + 1] - (sz * nx - sx * nz)
-                vhz = vhaz - pa[b, V + 2] - (sx * ny - sy * nx)
+                vhx -= sy * nz - sz * ny
+                vhy -= sz * nx - sx * nz
+                vhz -= sx * ny - sy * nx
             (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz) = hertz_mindlin(
-                alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz,
+                alpha, nx, ny, nz, vhx, vhy, vhz, vhx, vhy, vhz,
                 hist[k, 0], hist[k, 1], hist[k, 2], hist[k, 3],
                 esrr[k], esmm[k], e2, g8, cn, ct, mu, clamp, dtinc)
             fx = fn * nx + ftx
@@ -296,20 +290,14 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
                     diag[c, 2] = -1.0 - side
                     diag[c, 3] = alpha / ra
             # n = (0, 0, sg); contact point velocity v - R w x n - v_wall
-            vpx = pv[a, 0]
-            vpy = pv[a, 1]
-            vpz = pv[a, 2] - vwall
-            vhx = 0.0
-            vhy = 0.0
-            vhz = 0.0
+            vhx = pa[a, V]
+            vhy = pa[a, V + 1]
+            vhz = pa[a, V + 2] - vwall
             if rot:
-                vpx -= sg * ra * pv[a, 4]
-                vpy += sg * ra * pv[a, 3]
-                vhx = pa[a, V] - sg * ra * pa[a, W + 1]
-                vhy = pa[a, V + 1] + sg * ra * pa[a, W]
-                vhz = pa[a, V + 2] - vwall
+                vhx -= sg * ra * pa[a, W + 1]
+                vhy += sg * ra * pa[a, W]
             (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz) = hertz_mindlin(
-                alpha, 0.0, 0.0, sg, vhx, vhy, vhz, vpx, vpy, vpz,
+                alpha, 0.0, 0.0, sg, vhx, vhy, vhz, vhx, vhy, vhz,
                 ph[a, o], ph[a, o + 1], ph[a, o + 2], ph[a, o + 3],
                 math.sqrt(ra), math.sqrt(pc[a, M_]), e2, g8, cn, ct, mu, clamp, dtinc)
             fz = sg * fn + ftz
@@ -356,7 +344,6 @@ def _kick_drift(c, pa, pc, pv, pbounds, dt, rot):
             vh = pa[a, V + q] + h
             pa[a, V + q] = vh
             pa[a, X + q] += dt * vh
-            pv[a, q] = vh + h
         if rot:
             ii = pc[a, II_]
             for q in range(3):
@@ -364,10 +351,6 @@ def _kick_drift(c, pa, pc, pv, pbounds, dt, rot):
                 h = hdt * f * ii
                 wh = pa[a, W + q] + h
                 pa[a, W + q] = wh
-                pv[a, 3 + q] = wh + h
-        else:
-            for q in range(3):
-                pv[a, 3 + q] = pa[a, W + q]
 
 
 @njit
@@ -591,11 +574,6 @@ def initial_forces(pa, pc, pv, ph, xref, start, nbr, hist, esrr, esmm, bounds, p
                    fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, prm, iprm, edges,
                    t, plast, out):
     """Forces at the current state (no history increment, v_p = v), for the first step."""
-    n = pa.shape[0]
-    for a in range(n):
-        for q in range(3):
-            pv[a, q] = pa[a, V + q]
-            pv[a, 3 + q] = pa[a, W + q]
     zf, vf = _floor_at(prm, iprm, t)
     nch = fb.shape[0]
     for c in range(nch):

@@ -24,8 +24,12 @@ velocity of the contact point, and c_t = 2 sqrt(5/6) |beta| sqrt(S_t m*) ("stand
 c_t = c_n (the paper's eq. 10, "paper").  The stored tangential displacement delta_t is
 rotated into the current tangent plane every step keeping its length (as LIGGGHTS does) and
 is incremented with the contact point's relative velocity at the half step (so that it is
-second-order accurate).  When |S_t delta_t| exceeds mu F_n the contact slides: delta_t is
-scaled back so that |S_t delta_t| = mu F_n and the tangential damping is not applied.
+second-order accurate).  When the total tangential force |-S_t delta_t - c_t v_t| exceeds
+mu F_n the contact slides: the force is scaled back to mu F_n along its own direction, the
+spring alone holds it (delta_t = -F_t / S_t) and no damping is applied (capping the spring
+alone, as LIGGGHTS does, lets spring plus damping exceed mu F_n early in an impact, when F_n
+grows faster than the spring: the sliding impulse then exceeds Coulomb's by up to 45% at
+e = 0.25).
 Friction needs compression: under a tensile normal force (see below) F_t = 0.
 Particle-floor and particle-lid contacts use the same law with R_j, m_j -> infinity
 (R* = R_i, m* = m_i), the floor's material and the floor's velocity from its formula.
@@ -169,35 +173,40 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
     fsx = -st * h0
     fsy = -st * h1
     fsz = -st * h2
-    fs2 = fsx * fsx + fsy * fsy + fsz * fsz
+    cdt = cdn if ct < 0.0 else ct * math.sqrt(st) * smm
+    bx = -cdt * vtx
+    by = -cdt * vty
+    bz = -cdt * vtz
+    ftx = fsx + bx
+    fty = fsy + by
+    ftz = fsz + bz
+    ft2 = ftx * ftx + fty * fty + ftz * ftz
     fmax = mu * fn if fn > 0.0 else 0.0
-    if fs2 > fmax * fmax:
-        # Coulomb sliding: scale the spring back to the friction limit, no damping
-        if fs2 > 0.0:
-            s = fmax / math.sqrt(fs2)
+    if ft2 > fmax * fmax:
+        # Coulomb sliding: the total tangential force (spring + damping) is capped at
+        # mu F_n along its own direction, the spring holds all of it, no damping
+        s = fmax / math.sqrt(ft2)
+        ftx *= s
+        fty *= s
+        ftz *= s
+        if st > 0.0:
+            g0 = -ftx / st
+            g1 = -fty / st
+            g2 = -ftz / st
         else:
-            s = 0.0
-        # sliding loss = friction force x slip distance in this step (the tangential
-        # force does no booked work then: its work is what the spring and this loss hold)
-        q_t += fmax * (math.sqrt(fs2) - fmax) / st
-        h0 *= s
-        h1 *= s
-        h2 *= s
-        ftx = fsx * s
-        fty = fsy * s
-        ftz = fsz * s
+            g0 = 0.0
+            g1 = 0.0
+            g2 = 0.0
+        h0 = g0
+        h1 = g1
+        h2 = g2
+        # sliding loss = the work the tangential force extracts (booked exactly by the
+        # integrator through b = F_t) minus what the spring keeps (below)
         p_t = -(ftx * vtx + fty * vty + ftz * vtz)
-        bx = 0.0
-        by = 0.0
-        bz = 0.0
+        bx = ftx
+        by = fty
+        bz = ftz
     else:
-        cdt = cdn if ct < 0.0 else ct * math.sqrt(st) * smm
-        bx = -cdt * vtx
-        by = -cdt * vty
-        bz = -cdt * vtz
-        ftx = fsx + bx
-        fty = fsy + by
-        ftz = fsz + bz
         p_t = cdt * (vtx * vtx + vty * vty + vtz * vtz)
     # spring energy 1/2 S |delta|^2 from (sprev, dd) to (st, dn2), split second-order
     # (trapezoid) into the stiffness-change part, which the model creates without work
@@ -205,6 +214,8 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
     # step is what the spring keeps of the work the tangential force extracted
     dn2 = h0 * h0 + h1 * h1 + h2 * h2
     q_t -= 0.25 * (st - sprev) * (dd + dn2)
+    if ft2 > fmax * fmax:
+        q_t -= 0.25 * (st + sprev) * (dn2 - dd)
     return fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz
 
 
