@@ -258,15 +258,17 @@ class Scene:
 class Options:
     """Numerics of the event-driven engine.
 
-    tc [s]: TC rule (Luding & McNamara 1998), a pair collision in which either sphere had a
-    collision less than tc ago is elastic; None = Hertz contact duration (Scene.default_tc);
-    0 disables. dissipation_edges: increasing z bin edges [m] (from the floor's mean
+    tc [s]: TC rule (Luding & McNamara 1998), a collision (pair, floor or lid) in which a sphere
+    taking part had a collision less than tc ago is elastic (and smooth); None = Hertz contact
+    duration (Scene.default_tc); 0 disables. dissipation_edges: increasing z bin edges [m] (from the floor's mean
     position) for dissipation by the height of the contact point, or None.
     storm_bound: events per sphere per simulated second above which the run stops with
     ``EventStorm``. storm_window: events between two watchdog checks (None = 20 N + 2000).
     sticking_threshold [m/s]: a floor impact whose rebound speed in the floor's frame is
     below it, while the floor pushes (s'' >= -g), puts the sphere in the riding state;
-    None = 1e-4 sqrt(g d). check_overlap: verify after every collision that no pair overlaps
+    None = max(1e-4 sqrt(g d), g tc): a rebound whose flight would last less than 2 tc (the
+    contact duration) is an enduring contact, and it rides before the TC rule can make the
+    chattering elastic. check_overlap: verify after every collision that no pair overlaps
     by more than overlap_tolerance (a fraction of the contact distance); raises ``OverlapError``.
     capacity: cells of the cell grid at most (None = automatic). trace: capacity of the event
     trace (pair, floor, lid and take-off events with time and the velocity after; 0 = off);

@@ -176,8 +176,9 @@ def pair_time_linear(dx, dy, dz, ux, uy, uz, sig):
 @njit
 def pair_time_riding(i, j, sx, sy, sz, t, tmax, X, V, TP, RIDE, R, fp):
     """Contact time of a pair of which one sphere rides the floor (non-linear relative motion),
-    by conservative advancement: a step never longer than the gap over the largest possible
-    relative speed, |du| + a_max tau with a_max = g + A w^2, so no contact is stepped over.
+    by conservative advancement: a step never longer than a lower bound of the time to contact,
+    from |d'| <= |du| + a_max tau (a_max = g + A w^2) or from the second-order bound
+    d'' <= a_max + |du(tau)|^2 / d, so no contact is stepped over.
     Near contact (gap < 1e-12 sigma, approaching) the root is bracketed and bisected; the upper
     end is returned. Returns (time, recheck): after 500 steps without reaching contact the caller
     re-predicts at ``recheck``."""
@@ -228,9 +229,21 @@ def pair_time_riding(i, j, sx, sy, sz, t, tmax, X, V, TP, RIDE, R, fp):
                     else:
                         lo = mid
                 return hi, np.inf
-            h = 1e-12 * sig  # separating from a touch: step on as if just apart
+            if h < 0.0:
+                h = 0.0  # separating from a touch
         u = math.sqrt(ux * ux + uy * uy + uz * uz)
+        # first order: |d'| <= u + a_max tau
         step = 2.0 * h / (u + math.sqrt(u * u + 2.0 * amax * h))
+        # second order: d'' <= a_max + |u(tau)|^2 / d <= a_max + 4 u^2 / sig while tau <= u / a_max
+        if u > 0.0:
+            a2 = amax + 4.0 * u * u / sig
+            dd = b / d
+            s2 = (dd + math.sqrt(dd * dd + 2.0 * a2 * h)) / a2
+            cap = u / amax if amax > 0.0 else np.inf
+            if s2 > cap:
+                s2 = cap
+            if s2 > step:
+                step = s2
         tau = tau + step
         if tau > tmax:
             return np.inf, np.inf

@@ -184,6 +184,15 @@ def floor_contact_time(t0, z0, vz0, R, g, A, w, phi, tmax):
     recheck = np.inf
     if tb > tmax:
         tb = tmax
+    elif tb < np.inf:
+        # f(tb) <= 0 in exact arithmetic; make it so in floating point (a root exactly at tb,
+        # e.g. on a still floor, must not be lost to the round-off of f)
+        step = 4e-16 * max(abs(tb), 1e-300)
+        for _ in range(200):
+            if _gap(tb, t0, h0, vz0, g, A, w, phi) <= 0.0:
+                break
+            tb += step
+            step *= 2.0
     if not (tb < np.inf):
         # Unbounded (g = 0, not descending below -A): search a few floor periods, then recheck.
         period = TWO_PI / w if w > 0 else 1.0

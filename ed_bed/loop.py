@@ -29,7 +29,7 @@ from .engine import (C_TRACE, C_TRACE_LOST, C_CELL, C_EVENTS, C_FLOOR, C_LID, C_
                      L_FLOOR, L_LID, L_PFN, L_PFT, L_PPN, L_PPT, L_VIR, _book_height, _overlap_check,
                      advance, cell_coord, link, pos_at, predict, predict_cross, unlink)
 from .floor_events import floor_acc, floor_pos, floor_vel
-from .rules import collide_pair, collide_wall, restitution
+from .rules import collide_held, collide_pair, collide_wall, restitution
 
 
 @njit
@@ -149,8 +149,6 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 continue
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             advance(j, t, X, V, TP, RIDE, R, M, fp, LED)
-            RIDE[i] = 0
-            RIDE[j] = 0
             dx = X[i, 0] - X[j, 0]
             dy = X[i, 1] - X[j, 1]
             dz = X[i, 2] - X[j, 2]
@@ -171,8 +169,23 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             else:
                 vn = abs((V[i, 0] - V[j, 0]) * nx + (V[i, 1] - V[j, 1]) * ny + (V[i, 2] - V[j, 2]) * nz)
                 e = restitution(ip[I_LAW], fp[F_LP0], fp[F_LP1], vn)
-            dn, dtg, jn = collide_pair(i, j, nx, ny, nz, V, W, M, INER, R, e, fp[F_MU], fp[F_BETA],
-                                       rough and not elastic)
+            held = -1
+            if RIDE[i] != RIDE[j]:
+                # a riding sphere pushed into the floor is held there by it (see module doc)
+                if RIDE[j] and nz > 0.0:
+                    held = j
+                elif RIDE[i] and nz < 0.0:
+                    held = i
+            if held >= 0:
+                dn, jn = collide_held(i, j, held, nx, ny, nz, V, M, e)
+                dtg = 0.0
+                # the floor's upward impulse on the held sphere, jn |n_z|, at the floor's velocity
+                LED[L_FLOOR] += jn * abs(nz) * floor_vel(t, A, w, phi)
+            else:
+                RIDE[i] = 0
+                RIDE[j] = 0
+                dn, dtg, jn = collide_pair(i, j, nx, ny, nz, V, W, M, INER, R, e, fp[F_MU],
+                                           fp[F_BETA], rough and not elastic)
             LED[L_PPN] += dn
             LED[L_VIR] += d * jn
             LED[L_PPT] += dtg
@@ -228,11 +241,21 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 nzw = -1.0
             u = (V[i, 2] - vw) * nzw  # < 0 approaching
             ew = fp[F_EW]
+            elastic = tc > 0.0 and t - TL[i] < tc
+            if elastic:  # TC rule: i collided less than tc ago
+                ew = 1.0
+            # riding: a rebound too slow to matter while the floor pushes; it overrides the TC
+            # rule (an elastic rebound at a vanishing speed would chatter without end)
             ride = (kind == K_FLOOR and g > 0.0 and -ew * u < fp[F_VSTICK]
                     and floor_acc(t, A, w, phi) >= -g)
+            if elastic and not ride:
+                CNTR[C_TC] += 1
+            elif ride:
+                elastic = False
             vz_before = V[i, 2]
             jz, dn, dtg = collide_wall(i, nzw, vw, V, W, M, INER, R, 0.0 if ride else ew,
-                                       fp[F_MUW], fp[F_BW], rough)
+                                       fp[F_MUW], fp[F_BW], rough and not elastic)
+            TL[i] = t
             if ride:
                 V[i, 2] = vw
                 jz = M[i] * (vw - vz_before)

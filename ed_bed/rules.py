@@ -140,3 +140,28 @@ def collide_wall(i, nz, vwall, V, W, M, INER, R, e, mu, beta0, rough):
     V[i, 1] += jy / m
     V[i, 2] += jz / m
     return jz, dn, dt
+
+
+@njit
+def collide_held(i, j, h, nx, ny, nz, V, M, e):
+    """Collision of i and j (unit normal n from j to i) in which sphere h (i or j) rides the floor
+    and is pushed into it: the floor holds h's vertical velocity, so the impulse acts on the free
+    sphere and on h's horizontal motion only, with the effective mass
+    1/m_eff = 1/m_free + (1 - n_z^2)/m_h; smooth (normal impulse only). V is updated in place,
+    V[h, 2] untouched. Returns (dissipated [J] = m_eff (1 - e^2) g_n^2 / 2, normal impulse
+    magnitude [N s])."""
+    q = i if h == j else j
+    # unit normal from h to q
+    s = 1.0 if h == j else -1.0
+    ux = s * nx
+    uy = s * ny
+    uz = s * nz
+    gn = ((V[q, 0] - V[h, 0]) * ux + (V[q, 1] - V[h, 1]) * uy + (V[q, 2] - V[h, 2]) * uz)
+    inv = 1.0 / M[q] + (1.0 - uz * uz) / M[h]
+    jn = -(1.0 + e) * gn / inv
+    V[q, 0] += jn * ux / M[q]
+    V[q, 1] += jn * uy / M[q]
+    V[q, 2] += jn * uz / M[q]
+    V[h, 0] -= jn * ux / M[h]
+    V[h, 1] -= jn * uy / M[h]
+    return 0.5 * (1.0 - e * e) * gn * gn / inv, jn

@@ -209,7 +209,7 @@ class Simulation:
         dm = 2.0 * float(np.mean(scene.radius))
         vstick = options.sticking_threshold
         if vstick is None:
-            vstick = 1e-4 * math.sqrt(g * dm) if g > 0 else 0.0
+            vstick = max(1e-4 * math.sqrt(g * dm), g * tc) if g > 0 else 0.0
         fp = np.zeros(E.NF)
         fp[E.F_G] = g
         if fl is not None:

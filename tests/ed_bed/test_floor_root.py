@@ -101,3 +101,16 @@ def test_grazing_zero_speed_landing_with_floor_receding():
     r, _ = floor_contact_time(t0, z0, v, R, G, A, w, phi, math.inf)
     assert r > t0
     assert gap(0.5 * (t0 + r), t0, z0, v, A, w, phi) > 0
+
+
+@settings(deadline=None, max_examples=100, derandomize=True)
+@given(h=st.floats(1e-9, 1.0), vz0=st.floats(-3.0, 3.0), t0=st.floats(0.0, 100.0))
+def test_still_floor_root_is_the_parabola_root(h, vz0, t0):
+    # A = 0: the contact is exactly where the window's certain bound lies; it must not be lost
+    # to the round-off of the gap there (a sphere at rest once fell through a still floor)
+    z0 = R + h
+    r, _ = floor_contact_time(t0, z0, vz0, R, G, 0.0, 0.0, 0.0, math.inf)
+    exact = t0 + (vz0 + math.sqrt(vz0 * vz0 + 2 * G * h)) / G
+    assert r < math.inf
+    assert abs(r - exact) <= 1e-12 * max(1.0, exact)
+    assert gap(r, t0, z0, vz0, 0.0, 0.0, 0.0) <= 0.0

@@ -1,0 +1,115 @@
+"""Elastic and inelastic hard spheres in a periodic box: equation of state, collision frequency,
+homogeneous cooling. Units: d = 1, m = 1, T/m = 1 initially (so T = 1 J in these units)."""
+import math
+
+import numpy as np
+import pytest
+
+import ed_bed
+from ed_bed._prepare import bulk_scene_state
+
+
+def g0_cs(eta):
+    return (2 - eta) / (2 * (1 - eta) ** 3)
+
+
+def z_cs(eta):
+    return 1 + 4 * eta * g0_cs(eta)
+
+
+def enskog_rate(eta, T=1.0):
+    """Collisions per sphere per unit time, 4 sqrt(pi) n d^2 g0 sqrt(T/m) (d = m = 1)."""
+    n = 6 * eta / math.pi
+    return 4 * math.sqrt(math.pi) * n * g0_cs(eta) * math.sqrt(T)
+
+
+def measure(n, eta, blocks=10, per_block=40.0, equil=40.0, seed=0):
+    scene, state = bulk_scene_state(n, eta, seed=seed)
+    sim = ed_bed.Simulation(scene, state, ed_bed.Options(tc=0.0))
+    tb = per_block / enskog_rate(eta)
+    sim.advance_to(equil / enskog_rate(eta))
+    zs, rates = [], []
+    L0 = sim.ledger
+    T = 2 * L0.kinetic_translational / (3 * n)  # T = m <v^2> / 3
+    for b in range(blocks):
+        t0 = sim.t
+        sim.advance_to(t0 + tb)
+        L = sim.ledger
+        vir = L.collision_virial - L0.collision_virial
+        zs.append(1 + vir / (3 * tb) / (n * T))
+        rates.append(2 * (L.collisions - L0.collisions) / (n * tb))
+        L0 = L
+    return np.array(zs), np.array(rates), T, sim
+
+
+@pytest.mark.validate
+@pytest.mark.parametrize("eta", [0.1, 0.2, 0.3, 0.4])
+def test_carnahan_starling_pressure_and_enskog_frequency(eta):
+    n = 500
+    zs, rates, T, sim = measure(n, eta)
+    z = zs.mean()
+    se = zs.std(ddof=1) / math.sqrt(zs.size)
+    print(f"eta={eta}: Z = {z:.4f} +- {se:.4f} (CS {z_cs(eta):.4f}), rel {z / z_cs(eta) - 1:+.4f}")
+    # statistical error must be small enough for the 1 % test to mean something
+    assert se < 0.004 * z
+    # CS is within 0.3 % of simulation up to eta = 0.4; finite-N effects are O(1/N): 1 %
+    assert abs(z / z_cs(eta) - 1) < 0.01
+    # Enskog frequency with the measured contact value g0 = (Z - 1) / (4 eta): 2 %
+    g0 = (z - 1) / (4 * eta)
+    w_ensk = 4 * math.sqrt(math.pi) * (6 * eta / math.pi) * g0 * math.sqrt(T)
+    assert abs(rates.mean() / w_ensk - 1) < 0.02
+    # elastic: energy conserved to round-off
+    L = sim.ledger
+    assert abs(L.held - L.held_initial) <= 1e-12 * L.held_initial
+    assert L.dissipated == 0.0
+
+
+def cooling_run(n, eta, e, taus, seed=1, equil=20.0):
+    """Equilibrate elastically (equil collisions per sphere: the lattice start is forgotten),
+    then cool with restitution e; record (t, tau, T) from the switch on."""
+    scene, state = bulk_scene_state(n, eta, seed=seed)
+    sim = ed_bed.Simulation(scene, state, ed_bed.Options(tc=0.0))
+    sim.advance_to(equil / enskog_rate(eta))
+    hot = sim.state()
+    scene = ed_bed.Scene(radius=scene.radius, density=scene.density, restitution=e, box=scene.box,
+                         gravity=0.0)
+    sim = ed_bed.Simulation(scene, ed_bed.State.from_arrays(scene, x=hot.x, v=hot.v),
+                            ed_bed.Options(tc=0.0))
+    T0 = 2 * sim.ledger.kinetic_translational / (3 * n)
+    out = []
+    w0 = enskog_rate(eta, T0)
+    t = 0.0
+    while True:
+        t += 0.05 / w0
+        sim.advance_to(t)
+        L = sim.ledger
+        tau = 2 * L.collisions / n
+        out.append((t, tau, 2 * L.kinetic_translational / (3 * n)))
+        if tau >= taus:
+            break
+    return np.array(out), T0, w0, sim
+
+
+@pytest.mark.validate
+@pytest.mark.parametrize("e", [0.9, 0.98])
+def test_homogeneous_cooling(e):
+    n, eta = 1000, 0.1
+    # tens of collisions per sphere while the state stays homogeneous: at e = 0.9 the shear
+    # (vortex) instability of this box shows beyond tau ~ 25 (T above the law by 1-2 % and
+    # growing), so stop at 20 (T falls to 0.28 T0); at e = 0.98, 60 (T falls to 0.45 T0).
+    taus = 20.0 if e == 0.9 else 60.0
+    rec, T0, w0, sim = cooling_run(n, eta, e, taus)
+    t, tau, T = rec.T
+    # T against collisions per sphere: T0 exp(-(1 - e^2) tau / 3), independent of n, g0, d
+    pred = T0 * np.exp(-(1 - e * e) * tau / 3)
+    err = np.max(np.abs(T / pred - 1))
+    print(f"e={e}: max rel. deviation from exp law {err:.4f}")
+    assert err < 0.02
+    # Haff's law with the Enskog time t0 = 6 / ((1 - e^2) omega0): 3 %
+    t0 = 6 / ((1 - e * e) * w0)
+    haff = T0 / (1 + t / t0) ** 2
+    errh = np.max(np.abs(T / haff - 1))
+    print(f"e={e}: max rel. deviation from Haff {errh:.4f}")
+    assert errh < 0.03
+    L = sim.ledger
+    assert abs(L.residual) <= 1e-10 * L.flowed
