@@ -168,7 +168,8 @@ class PaperBed:
             return softdem.State.from_arrays(self.softdem_scene(), x=x, v=np.zeros_like(x))
         if engine == "ed_bed":
             import ed_bed
-            xs = separate_hard_spheres(x, self.radius, self.box)
+            xs = separate_hard_spheres(x, self.radius, self.box,
+                                       floor_z=self.amplitude * np.sin(self.phase))
             return ed_bed.State.from_arrays(self.ed_bed_scene(), x=xs, v=np.zeros_like(xs))
         raise ValueError(f"engine: must be 'softdem' or 'ed_bed', got {engine!r}")
 
@@ -195,12 +196,13 @@ def _settled_positions(key, seed):
     return x.copy()
 
 
-def separate_hard_spheres(x, radius, box, clearance=1e-9, max_sweeps=200):
+def separate_hard_spheres(x, radius, box, clearance=1e-9, max_sweeps=200, floor_z=0.0):
     """Move spheres apart until no pair overlaps (distance >= 2 R (1 + clearance)) [m].
 
     A settled soft-sphere bed has overlaps of order 1e-3 d; hard spheres allow none. Each sweep
     pushes every overlapping pair apart symmetrically along its line of centres (x, y periodic)
-    and lifts spheres out of the floor; the displacements are of the size of the overlaps.
+    and lifts spheres clear of the floor at height ``floor_z`` [m] (its position at t = 0);
+    the displacements are of the size of the overlaps.
     """
     from scipy.spatial import cKDTree
     x = np.array(x, dtype=float)
@@ -209,8 +211,9 @@ def separate_hard_spheres(x, radius, box, clearance=1e-9, max_sweeps=200):
     for _ in range(max_sweeps):
         x[:, 0] %= lx
         x[:, 1] %= ly
-        x[:, 2] = np.maximum(x[:, 2], radius * (1 + clearance))
-        tree = cKDTree(np.column_stack([x[:, :2], x[:, 2]]), boxsize=[lx, ly, 10 * lz + x[:, 2].max()])
+        x[:, 2] = np.maximum(x[:, 2], floor_z + radius * (1 + clearance))
+        zs = x[:, 2] - x[:, 2].min()
+        tree = cKDTree(np.column_stack([x[:, :2], zs]), boxsize=[lx, ly, 10 * lz + zs.max()])
         pairs = tree.query_pairs(dmin * (1 + 1e-6), output_type="ndarray")
         if pairs.size == 0:
             return x

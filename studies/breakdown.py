@@ -20,7 +20,10 @@ max - min < 0.2 q; else "U-shaped" if c < min(b, t) - 0.1 q; else "rising" if t 
 "falling".
 
 L2 error: ||q_kin(z) - q(z)|| / ||q(z)|| over the bins holding the bed (eta >= 10% of its
-maximum), the kinetic profile interpolated to the bin centres.
+maximum) and above the floor's reach (lower edge >= A: lower bins contain volume swept by the
+floor), the kinetic profile interpolated to the bin centres. The kinetic theory's z = 0 is the
+floor, where the lowest centres are at z = R: its heights are shifted up by R (the centres'
+contact plane) before comparing.
 """
 from __future__ import annotations
 
@@ -110,6 +113,13 @@ def kinetic_profiles(bed: PaperBed):
     return out
 
 
+def bed_mask(prof, bed):
+    """Bins compared with kinetic theory: holding the bed and above the floor's reach."""
+    eta = prof["eta"].to_numpy(float)
+    lower = prof["z"].to_numpy(float) - 0.5 * prof.attrs.get("bin_width", bed.radius)
+    return (eta >= 0.1 * np.nanmax(eta)) & (lower >= bed.amplitude - 1e-12)
+
+
 def _row(bed, engine, prof, kin):
     at = prof.attrs
     row = {"A": bed.amplitude, "f": bed.frequency, "Gamma": bed.Gamma, "S": bed.S,
@@ -124,7 +134,7 @@ def _row(bed, engine, prof, kin):
         row[f"{k}/Ek"] = bulk[k] / bulk["Ek"]
     z, n = prof["z"].to_numpy(float), prof["n"].to_numpy(float)
     eta = prof["eta"].to_numpy(float)
-    mask = eta >= 0.1 * np.nanmax(eta)
+    mask = bed_mask(prof, bed)
     row["Ek_shape"] = classify(z, prof["Ek"], n)
     row["T_shape"] = classify(z, prof["T"], n)
     row["gamma_shape"] = classify(z, prof["gamma"], n) if prof["gamma"].notna().any() else "not booked"
@@ -132,7 +142,7 @@ def _row(bed, engine, prof, kin):
         row[f"kin_status[{name}]"] = str(k.attrs.get("status", "?"))
         if len(k) == 0 or "T" not in k:
             continue
-        zk = k["z"].to_numpy(float)
+        zk = k["z"].to_numpy(float) + bed.radius
         row[f"err_T[{name}]"] = l2_error(z, prof["T"], zk, k["T"], mask)
         row[f"err_T_local[{name}]"] = l2_error(z, prof["T_local"], zk, k["T"], mask)
         row[f"err_Ek[{name}]"] = l2_error(z, prof["Ek"], zk, k["T"], mask)

@@ -1,10 +1,11 @@
-"""Cases cached under a hash of their configuration, and resumable sweeps over them.
+"""Cases cached under a hash of their configuration and code, and resumable sweeps over them.
 
 A case is a JSON-able ``dict`` (its configuration) and a function of it returning a pandas
 table. ``CaseCache`` keeps each finished table as ``<key>.parquet`` / ``.csv`` / ``.json``
 (configuration, attrs and versions), written atomically, keyed by the SHA-256 of the canonical
-JSON of the configuration and the toolkit's version: an unchanged case is never recomputed, and
-a sweep that is killed resumes with the finished cases kept.
+JSON of the configuration and of the packages' source: an unchanged case is never recomputed
+(a code change recomputes it), and a sweep that is killed resumes with the finished cases
+kept. Runs cut short by a wall-time bound or an interrupt are not cached.
 
 ``sweep`` runs the missing cases on a ``concurrent.futures`` executor: local processes by
 default, or any executor given, e.g. a dask.distributed cluster's
@@ -23,7 +24,10 @@ import pandas as pd
 
 from .storage import read_table, write_table
 
-__all__ = ["CaseCache", "case_key", "sweep", "versions"]
+__all__ = ["CaseCache", "case_key", "code_hash", "sweep", "versions", "UNCACHED"]
+
+#: run statuses (``attrs['status']``) of tables that are not final results
+UNCACHED = ("WALL_LIMIT", "INTERRUPTED")
 
 
 def versions() -> dict:
@@ -37,10 +41,32 @@ def versions() -> dict:
     return out
 
 
+_CODE_HASH = None
+
+
+def code_hash() -> str:
+    """SHA-256 of the source files of the four packages: a code change invalidates the cache."""
+    global _CODE_HASH
+    if _CODE_HASH is None:
+        h = hashlib.sha256()
+        root = Path(__file__).resolve().parent.parent
+        for pkg in ("softdem", "ed_bed", "kinetic", "studies"):
+            for f in sorted((root / pkg).glob("*.py")):
+                h.update(f.name.encode())
+                h.update(f.read_bytes())
+        _CODE_HASH = h.hexdigest()[:16]
+    return _CODE_HASH
+
+
+def _plain(o):
+    if hasattr(o, "tolist"):
+        return o.tolist()
+    raise TypeError(f"case configuration holds a {type(o).__name__}, which is not JSON-able")
+
+
 def case_key(config: dict) -> str:
-    """SHA-256 (first 16 hex digits) of the canonical JSON of ``config`` and the toolkit version."""
-    blob = json.dumps({"config": config, "version": versions()["vibrated-bed"]},
-                      sort_keys=True, default=repr)
+    """SHA-256 (first 16 hex digits) of the canonical JSON of ``config`` and of the code."""
+    blob = json.dumps({"config": config, "code": code_hash()}, sort_keys=True, default=_plain)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
@@ -97,7 +123,9 @@ def sweep(func, configs, cache: CaseCache | None = None, executor: cf.Executor |
                    unit="case", leave=False)
 
     def finish(i, table):
-        results[i] = cache.put(configs[i], table) if cache is not None else table
+        # a run cut short (wall-time bound, interrupt) is returned but never cached
+        keep = cache is not None and table.attrs.get("status") not in UNCACHED
+        results[i] = cache.put(configs[i], table) if keep else table
         if bar is not None:
             bar.update(1)
 

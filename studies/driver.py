@@ -20,6 +20,7 @@ import shutil
 import signal
 import threading
 import time
+import uuid
 from enum import IntEnum
 from pathlib import Path
 
@@ -55,19 +56,21 @@ class Run:
         return self.status == RunStatus.FINISHED
 
 
-def _sample_times(first, interval, t_end):
-    n = int(np.floor((t_end - first) / interval * (1 + 1e-12))) + 1 if t_end >= first else 0
-    return n
+def _sample_count(first, interval, t_end):
+    """Number of sample times first + k interval in the half-open window [first, t_end)."""
+    if t_end <= first:
+        return 0
+    return int(np.ceil((t_end - first) / interval - 1e-9))
 
 
-def _save_checkpoint(folder: Path, sim, observers, k, rows):
+def _save_checkpoint(folder: Path, sim, observers, k, rows, plan):
     folder.mkdir(parents=True, exist_ok=True)
-    sub = folder / f"ckpt-{k:09d}"
-    if sub.exists():
-        shutil.rmtree(sub)
+    # a new folder for every write: the one ``current`` names is never touched before
+    # ``current`` names its successor
+    sub = folder / f"ckpt-{k:09d}-{uuid.uuid4().hex[:8]}"
     sub.mkdir()
     sim.save(sub / "engine.npz")
-    arrays = {"k": np.array(k, dtype=np.int64)}
+    arrays = {"k": np.array(k, dtype=np.int64), "plan": np.array(plan)}
     for i, obs in enumerate(observers):
         for key, val in obs.state_dict().items():
             arrays[f"obs{i}__{key}"] = np.asarray(val)
@@ -83,11 +86,14 @@ def _save_checkpoint(folder: Path, sim, observers, k, rows):
             shutil.rmtree(old, ignore_errors=True)
 
 
-def _load_checkpoint(folder: Path, sim_type, observers):
+def _load_checkpoint(folder: Path, sim_type, observers, plan):
     name = (folder / "current").read_text().strip()
     sub = folder / name
-    sim = sim_type.load(sub / "engine.npz")
     with np.load(sub / "driver.npz", allow_pickle=False) as d:
+        saved = str(d["plan"])
+        if saved != plan:
+            raise ValueError(f"checkpoint {folder}: it was written by another run ({saved}); "
+                             f"this run is ({plan}). Use another checkpoint folder or delete it")
         k = int(d["k"])
         for i, obs in enumerate(observers):
             prefix = f"obs{i}__"
@@ -96,11 +102,13 @@ def _load_checkpoint(folder: Path, sim_type, observers):
         if "ledger_keys" in d.files:
             keys = [str(s) for s in d["ledger_keys"]]
             rows = [dict(zip(keys, row)) for row in d["ledger_rows"]]
+    sim = sim_type.load(sub / "engine.npz")
     return sim, k, rows
 
 
 def run(sim, t_end, *, sample_interval, first_sample=None, observers=(), checkpoint=None,
-        checkpoint_every=120.0, progress=True, wall_limit=None, description="run") -> Run:
+        checkpoint_every=120.0, progress=True, wall_limit=None, description="run",
+        fingerprint="") -> Run:
     """Drive ``sim`` to ``t_end`` [s], sampling every ``sample_interval`` [s].
 
     Ctrl-C (SIGINT) stops the run at the end of the current sample with
@@ -123,6 +131,9 @@ def run(sim, t_end, *, sample_interval, first_sample=None, observers=(), checkpo
         Wall seconds between checkpoints (one is also written at the end and on Ctrl-C).
     wall_limit : float, optional
         Wall-time bound [s]; the run stops with ``RunStatus.WALL_LIMIT`` when it is hit.
+    fingerprint : str
+        Identifies the configuration (e.g. a case key); a checkpoint written by a run with
+        another fingerprint, engine, sampling plan or t_end is refused with ValueError.
     """
     if not sample_interval > 0:
         raise ValueError(f"sample_interval: must be > 0 s, got {sample_interval}")
@@ -135,9 +146,12 @@ def run(sim, t_end, *, sample_interval, first_sample=None, observers=(), checkpo
     t_start = float(sim.t)
     k, rows = 0, []
     folder = Path(checkpoint) if checkpoint is not None else None
+    plan = (f"{type(sim).__module__}.{type(sim).__name__} first={first!r} "
+            f"interval={float(sample_interval)!r} t_end={float(t_end)!r} "
+            f"observers={[type(o).__name__ for o in observers]} {fingerprint}")
     if folder is not None and (folder / "current").exists():
-        sim, k, rows = _load_checkpoint(folder, type(sim), observers)
-    n_total = _sample_times(first, sample_interval, t_end)
+        sim, k, rows = _load_checkpoint(folder, type(sim), observers, plan)
+    n_total = _sample_count(first, sample_interval, t_end)
     bar = None
     if progress:
         from tqdm.auto import tqdm
@@ -170,7 +184,7 @@ def run(sim, t_end, *, sample_interval, first_sample=None, observers=(), checkpo
                 bar.update(1)
             now = time.perf_counter()
             if folder is not None and now - last_ckpt >= checkpoint_every:
-                _save_checkpoint(folder, sim, observers, k, rows)
+                _save_checkpoint(folder, sim, observers, k, rows, plan)
                 last_ckpt = now
             if wall_limit is not None and now - wall0 > wall_limit:
                 status = RunStatus.WALL_LIMIT
@@ -188,7 +202,7 @@ def run(sim, t_end, *, sample_interval, first_sample=None, observers=(), checkpo
         if bar is not None:
             bar.close()
     if folder is not None:
-        _save_checkpoint(folder, sim, observers, k, rows)
+        _save_checkpoint(folder, sim, observers, k, rows, plan)
     ledger = pd.DataFrame(rows)
     return Run(status=status, message=message, simulation=sim, observers=observers,
                ledger=ledger, samples=k, t_start=t_start, t_end=float(sim.t),

@@ -9,13 +9,14 @@ Columns (SI; lab frame; z from the floor's mean position):
 
 - ``Ek = sum m |u|^2 / (3 count)``, ``Eka = sum m u_a^2 / count`` (paper eqs. 11-12), particle
   weighted, time averaged [J];
-- ``T``: ``(sum m |u|^2 - |sum m u|^2 / sum m) / (3 count)`` with the sums taken within each
-  (height, phase) bin, then summed over phase bins: the mean velocity of the same height and
-  the same phase of the drive is removed [J];
-- ``T_time``: the same with the sums over all phases (time-averaged bin mean only) [J];
-- ``T_local``: per sample and height bin, ``(S2 - |S1|^2 / M) c / (c - 1)`` for bins holding
-  c >= 2 centres (small-sample correction, exact for equal masses), summed over samples and
-  divided by ``3 sum c`` over the same bins [J];
+- ``T``: the mean velocity of the same height and the same phase of the drive removed [J]:
+  per (height, phase) cell holding c >= 2 values over the whole run,
+  ``D = (S2 - |S1|^2 / M) c / (c - 1)`` (S2 = sum m |u|^2, S1 = sum m u, M = sum m; the
+  factor c / (c - 1) removes the small-sample bias of subtracting an estimated mean, exactly
+  for independent values of equal mass), ``T = sum_cells D / (3 sum_cells c)``;
+- ``T_time``: the same with one cell per height bin (time-averaged bin mean only) [J];
+- ``T_local``: the same with one cell per height bin and sample (the mean of the same bin at
+  the same instant), summed over samples [J];
 - ``eta``: the exact volume of each sphere inside each slab (spherical caps), averaged over
   samples, over the slab volume ``Lx Ly dz``; ``n`` mean number of centres in the bin;
 - ``gamma``: dissipation rate per unit volume [W/m^3] from the engine's cumulative
@@ -54,6 +55,22 @@ def slab_volumes(edges, zc, r):
     """Volume of each sphere inside each slab [edges[k], edges[k+1]], shape (N, nbins) [m^3]."""
     below = sphere_volume_below(np.asarray(edges)[None, :], zc[:, None], r[:, None])
     return np.diff(below, axis=1)
+
+
+def _deviations(mom):
+    """Small-sample corrected sums of squared deviations from the cell mean, and counts.
+
+    For each cell (last axis: the moments) holding c >= 2 values,
+    ``(S2 - |S1|^2 / M) c / (c - 1)`` (unbiased for independent values of equal mass) and c;
+    cells with fewer than two values contribute nothing to either.
+    """
+    c = mom[..., _C]
+    ok = c >= 2
+    m = np.where(ok, mom[..., _M], 1.0)
+    s2 = mom[..., _SX] + mom[..., _SY] + mom[..., _SZ]
+    p2 = mom[..., _PX] ** 2 + mom[..., _PY] ** 2 + mom[..., _PZ] ** 2
+    dev = np.where(ok, (s2 - p2 / m) * c / np.where(ok, c - 1.0, 1.0), 0.0)
+    return dev, np.where(ok, c, 0.0)
 
 
 class ProfileObserver:
@@ -144,14 +161,9 @@ class ProfileObserver:
         blk = self._blocks[-1]
         blk[:, p, :] += acc
         # instantaneous local mean: bias-corrected sum of squared deviations per bin
-        c = acc[:, _C]
-        ok = c >= 2
-        dev = acc[:, _SX] + acc[:, _SY] + acc[:, _SZ]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            dev = dev - (acc[:, _PX] ** 2 + acc[:, _PY] ** 2 + acc[:, _PZ] ** 2) / acc[:, _M]
-            corr = np.where(ok, dev * c / (c - 1.0), 0.0)
-        self._local[-1][:, 0] += corr
-        self._local[-1][:, 1] += np.where(ok, c, 0.0)
+        dev, cnt = _deviations(acc)
+        self._local[-1][:, 0] += dev
+        self._local[-1][:, 1] += cnt
         # exact slab volumes only for spheres that reach the binned range
         lo, hi = self.edges[0], self.edges[-1]
         near = (z + r > lo) & (z - r < hi)
@@ -222,12 +234,10 @@ class ProfileObserver:
             out["Ekx"] = tot[:, _SX] / c
             out["Eky"] = tot[:, _SY] / c
             out["Ekz"] = tot[:, _SZ] / c
-            # phase-resolved mean removed, bin by bin; empty (z, phase) bins contribute nothing
-            p2 = mom[..., _PX] ** 2 + mom[..., _PY] ** 2 + mom[..., _PZ] ** 2
-            corr_phase = np.where(mom[..., _M] > 0, p2 / np.where(mom[..., _M] > 0, mom[..., _M], 1), 0)
-            out["T"] = (s2 - corr_phase.sum(axis=1)) / (3.0 * c)
-            pt2 = tot[:, _PX] ** 2 + tot[:, _PY] ** 2 + tot[:, _PZ] ** 2
-            out["T_time"] = (s2 - pt2 / tot[:, _M]) / (3.0 * c)
+            dev, cnt = _deviations(mom)
+            out["T"] = dev.sum(axis=1) / (3.0 * cnt.sum(axis=1))
+            dev, cnt = _deviations(tot)
+            out["T_time"] = dev / (3.0 * cnt)
             out["T_local"] = local[:, 0] / (3.0 * local[:, 1])
             if diss0 is not None and dt > 0:
                 out["gamma"] = (diss1 - diss0) / (dt * self.area * dz)
@@ -285,7 +295,8 @@ class ProfileObserver:
         for k in order:
             df[k + "_se"] = se[k]
         occupied = np.nonzero(cols["n"] > 0)[0]
-        top = occupied[-1] + 1 if occupied.size else 0
+        # one bin above the highest centre keeps the caps that reach into it
+        top = min(occupied[-1] + 2, len(df)) if occupied.size else 0
         df = df.iloc[:top].reset_index(drop=True)
         df.attrs.update({
             "n_samples": self.n_samples, "duration": dt_all, "n_phase": self.n_phase,
@@ -303,11 +314,10 @@ class ProfileObserver:
         tot = mom.sum(axis=1)
         c = tot[:, _C].sum()
         s2 = (tot[:, _SX] + tot[:, _SY] + tot[:, _SZ]).sum()
-        with np.errstate(invalid="ignore", divide="ignore"):
-            p2 = mom[..., _PX] ** 2 + mom[..., _PY] ** 2 + mom[..., _PZ] ** 2
-            cp = np.where(mom[..., _M] > 0, p2 / np.where(mom[..., _M] > 0, mom[..., _M], 1), 0).sum()
-            pt2 = tot[:, _PX] ** 2 + tot[:, _PY] ** 2 + tot[:, _PZ] ** 2
-            ct = np.where(tot[:, _M] > 0, pt2 / np.where(tot[:, _M] > 0, tot[:, _M], 1), 0).sum()
+        dev_p, cnt_p = _deviations(mom)
+        dev_t, cnt_t = _deviations(tot)
         local = np.array(self._local).sum(axis=0)
-        return {"Ek": s2 / (3 * c), "T": (s2 - cp) / (3 * c), "T_time": (s2 - ct) / (3 * c),
-                "T_local": local[:, 0].sum() / (3 * local[:, 1].sum())}
+        with np.errstate(invalid="ignore", divide="ignore"):  # NaN where no cell held 2 values
+            return {"Ek": s2 / (3 * c), "T": dev_p.sum() / (3 * cnt_p.sum()),
+                    "T_time": dev_t.sum() / (3 * cnt_t.sum()),
+                    "T_local": local[:, 0].sum() / (3 * local[:, 1].sum())}

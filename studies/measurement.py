@@ -10,7 +10,9 @@ time, the ledger residual and the run's status.
 from __future__ import annotations
 
 import dataclasses
+import json
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -42,7 +44,7 @@ def run_profile(bed: PaperBed, engine="softdem", duration=1.0, transient=0.5, n_
     Parameters
     ----------
     duration : float
-        Statistics window [s] after the transient.
+        Statistics window [s] after the transient, rounded to whole drive periods.
     transient : float
         Simulated time [s] run before sampling starts.
     n_phase : int
@@ -62,26 +64,35 @@ def run_profile(bed: PaperBed, engine="softdem", duration=1.0, transient=0.5, n_
     if engine not in ("softdem", "ed_bed"):
         raise ValueError(f"engine: must be 'softdem' or 'ed_bed', got {engine!r}")
     spp = n_phase if samples_per_period is None else int(samples_per_period)
+    fingerprint = {"bed": bed.to_dict(), "engine": engine, "duration": duration,
+                   "transient": transient, "n_phase": n_phase, "spp": spp, "seed": seed,
+                   "bin_width": bin_width, "z_max": z_max, "options": options}
     if spp < 1 or spp % n_phase:
         raise ValueError(f"samples_per_period: must be a positive multiple of n_phase={n_phase}, got {spp}")
     edges = bed.edges(bin_width, z_max)
     sim, opts = make_simulation(bed, engine, edges, seed=seed, **options)
     if bed.frequency > 0:
+        # whole drive periods; every sample at the centre of a phase bin of the Sample's phase
+        # (f t + phi0 / 2 pi) mod 1, so no sample sits on a bin edge whatever phi0 is
         interval = bed.period / spp
-        # first sample at the centre of a phase bin, whole periods after the transient
-        first = (np.ceil(transient / bed.period) + 0.5 / spp) * bed.period
+        shift = 0.5 / spp - (bed.phase / (2 * np.pi)) % 1.0
+        first = (np.ceil(transient * bed.frequency - shift) + shift) * bed.period
+        periods = max(1, int(round(duration * bed.frequency)))
+        t_end = first + periods * bed.period
+        # standard-error blocks of whole periods, about 40 of them
+        block = spp * max(1, int(round(periods / 40)))
     else:
-        interval, first = duration / 200, transient
-    t_end = first + duration
-    obs = ProfileObserver(edges, bed.area, n_phase=n_phase,
-                          block_samples=max(1, int(round(duration / interval / 40))), n_blocks=10)
+        interval, first, t_end, block = duration / 200, transient, transient + duration, 5
+    obs = ProfileObserver(edges, bed.area, n_phase=n_phase, block_samples=block, n_blocks=10)
     wall0 = time.perf_counter()
-    if first > sim.t:
+    resuming = checkpoint is not None and (Path(checkpoint) / "current").exists()
+    if first > sim.t and not resuming:
         sim.advance_to(first)
     wall_transient = time.perf_counter() - wall0
     res = run(sim, t_end, sample_interval=interval, first_sample=first,
               observers=[obs, *observers], progress=progress, checkpoint=checkpoint,
-              wall_limit=wall_limit, description=f"{engine} A={bed.amplitude:g} f={bed.frequency:g}")
+              wall_limit=wall_limit, fingerprint=json.dumps(fingerprint, sort_keys=True, default=str),
+              description=f"{engine} A={bed.amplitude:g} f={bed.frequency:g}")
     table = obs.table()
     led = res.simulation.ledger
     flowed = abs(led.floor_work) + abs(led.dissipated) + abs(led.held_initial)
@@ -117,11 +128,14 @@ def profile_case(config: dict):
     opts = dict(config.get("options", {}))
     wall_limit = opts.pop("wall_limit", None)
     try:
-        return run_profile(bed, engine=config["engine"], duration=config["duration"],
-                           transient=config["transient"], progress=False, wall_limit=wall_limit,
-                           **opts)
+        table = run_profile(bed, engine=config["engine"], duration=config["duration"],
+                            transient=config["transient"], progress=False, wall_limit=wall_limit,
+                            **opts)
     except (RuntimeError, FloatingPointError) as exc:
         t = pd.DataFrame(columns=["z", "n", "eta", "Ek", "T", "T_time", "T_local", "gamma"])
         t.attrs.update({"bed": bed.to_dict(), "engine": config["engine"], "status": type(exc).__name__,
                         "message": str(exc), "Gamma": bed.Gamma, "S": bed.S})
         return t
+    if table.attrs["status"] == "INTERRUPTED":
+        raise KeyboardInterrupt  # a sweep stops (and keeps the finished cases) on Ctrl-C
+    return table

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from .bed import PaperBed
-from .breakdown import classify, closure_sets, kinetic_profiles, l2_error
+from .breakdown import bed_mask, classify, closure_sets, kinetic_profiles, l2_error
 from .cache import CaseCache, sweep, versions
 from .figures import plt, save_figure
 from .measurement import profile_case, profile_config
@@ -230,10 +230,9 @@ def claims(prof, kin, engines) -> pd.DataFrame:
                 if len(k100) == 0 or len(k10) == 0:
                     parts.append(f"[{name}] no kinetic profile ({k100.attrs.get('status')})")
                     continue
-                m100 = (t100["eta"] >= 0.1 * t100["eta"].max()).to_numpy()
-                m10 = (t10["eta"] >= 0.1 * t10["eta"].max()).to_numpy()
-                e100 = l2_error(t100["z"], t100["Ek"], k100["z"], k100["T"], m100)
-                e10 = l2_error(t10["z"], t10["Ek"], k10["z"], k10["T"], m10)
+                b100, b10 = PaperBed(amplitude=0.001, frequency=100.0), PaperBed(amplitude=0.001, frequency=10.0)
+                e100 = l2_error(t100["z"], t100["Ek"], k100["z"] + b100.radius, k100["T"], bed_mask(t100, b100))
+                e10 = l2_error(t10["z"], t10["Ek"], k10["z"] + b10.radius, k10["T"], bed_mask(t10, b10))
                 parts.append(f"[{name}] L2(Ek vs kinetic T) = {e100:.2f} at 100 Hz, {e10:.2f} at 10 Hz")
                 ok = bool(e100 < e10) if ok is None else (ok or e100 < e10)
             add(5, "100 Hz: Ek (DEM) and kinetic T agree; 10-20 Hz: they disagree (Ek is not T)", e, ok,

@@ -33,7 +33,15 @@ class atomic_path:
 
     def __exit__(self, exc_type, exc, tb):
         if exc_type is None:
+            # data on disk before the rename, and the rename on disk before we return
+            with open(self.tmp, "rb") as fh:
+                os.fsync(fh.fileno())
             os.replace(self.tmp, self.path)
+            dfd = os.open(self.path.parent, os.O_RDONLY)
+            try:
+                os.fsync(dfd)
+            finally:
+                os.close(dfd)
         else:
             self.tmp.unlink(missing_ok=True)
         return False

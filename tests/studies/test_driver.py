@@ -16,9 +16,10 @@ def fresh(Oscillators):
 
 
 def test_samples_at_the_requested_times_and_energy_is_conserved(oscillators):
+    # samples in the half-open window [0, 1): ten of them, the run itself ends at t = 1
     res = run(fresh(oscillators), 1.0, sample_interval=0.1, progress=False)
-    assert res.success and res.samples == 11
-    np.testing.assert_allclose(res.ledger["t"], np.arange(11) * 0.1, atol=1e-3)
+    assert res.success and res.samples == 10 and res.t_end == pytest.approx(1.0, abs=1e-3)
+    np.testing.assert_allclose(res.ledger["t"], np.arange(10) * 0.1, atol=1e-3)
     # the rotation map is exactly energy conserving up to round-off
     assert np.ptp(res.ledger["held"]) < 1e-12 * res.ledger["held"].iloc[0]
 
@@ -74,3 +75,9 @@ def test_bad_arguments(oscillators):
         run(fresh(oscillators), 1.0, sample_interval=0.0)
     with pytest.raises(ValueError, match="t_end"):
         run(fresh(oscillators), -1.0, sample_interval=0.1)
+
+
+def test_checkpoint_of_another_run_is_refused(tmp_path, oscillators):
+    run(fresh(oscillators), 0.5, sample_interval=0.05, checkpoint=tmp_path / "ck", progress=False)
+    with pytest.raises(ValueError, match="another run"):
+        run(fresh(oscillators), 0.5, sample_interval=0.1, checkpoint=tmp_path / "ck", progress=False)

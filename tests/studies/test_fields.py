@@ -28,21 +28,42 @@ def test_slab_volumes_sum_to_sphere_and_split_symmetrically():
 
 
 def test_phase_mean_T_equals_Ek_without_mean_motion():
-    # velocities in +/- pairs in every (height, phase) bin: every bin mean is exactly zero, so
-    # removing it changes nothing: T = T_time = Ek to round-off
+    # Maxwellian velocities with zero mean: removing the estimated (height, phase) mean with the
+    # c/(c-1) correction leaves T an unbiased estimate of the same m<u^2>/3 as Ek. Tolerance:
+    # 4 standard errors of a variance estimate from ~count values, sqrt(2/count).
     rng = np.random.default_rng(1)
     edges = np.linspace(0, 0.12, 7)
     obs = ProfileObserver(edges, AREA, n_phase=4, block_samples=2)
-    for s in range(16):
-        z = np.repeat(rng.uniform(0.005, 0.115, 50), 2)
-        x = np.column_stack([rng.uniform(0, 0.08, 100), rng.uniform(0, 0.08, 100), z])
-        half = rng.normal(0, 0.3, (50, 3))
-        v = np.empty((100, 3))
-        v[0::2], v[1::2] = half, -half
-        obs.observe(make_sample(0.01 * s, x, v, phase=(s % 4 + 0.5) / 4))
+    for s in range(400):
+        x = np.column_stack([rng.uniform(0, 0.08, 60), rng.uniform(0, 0.08, 60),
+                             rng.uniform(0.0, 0.12, 60)])
+        obs.observe(make_sample(0.01 * s, x, rng.normal(0, 0.3, (60, 3)), phase=(s % 4 + 0.5) / 4))
     df = obs.table()
-    np.testing.assert_allclose(df["T"], df["Ek"], rtol=1e-12)
-    np.testing.assert_allclose(df["T_time"], df["Ek"], rtol=1e-12)
+    tol = 4 * np.sqrt(2 / (400 * 60 / 6 * 3))
+    np.testing.assert_allclose(df["T"], df["Ek"], rtol=tol)
+    np.testing.assert_allclose(df["T_time"], df["Ek"], rtol=tol)
+    np.testing.assert_allclose(df["T_local"], df["Ek"], rtol=2 * tol)
+
+
+def test_sparse_bins_are_not_biased_low():
+    # a bin holding 0.3 centres per sample on average, 8 phase bins, 80 samples: without the
+    # small-sample correction T would come out ~2/3 of the truth. Averaged over 200 independent
+    # runs the corrected T, T_time and T_local agree with the true m sigma^2 within 5%
+    # (about 4 standard errors of the 200-run mean).
+    rng = np.random.default_rng(7)
+    edges = np.array([0.0, 0.01])
+    vals = {"T": [], "T_time": [], "T_local": []}
+    for _ in range(200):
+        obs = ProfileObserver(edges, AREA, n_phase=8, block_samples=10)
+        for s in range(80):
+            k = rng.poisson(0.3)
+            x = np.column_stack([np.full(k, 0.04), np.full(k, 0.04), np.full(k, 0.005)])
+            obs.observe(make_sample(0.01 * s, x, rng.normal(0, 1.0, (k, 3)), phase=(s % 8 + 0.5) / 8))
+        b = obs.bulk()
+        for key in vals:
+            vals[key].append(b[key] / M)
+    for key, v in vals.items():
+        assert abs(np.nanmean(v) - 1.0) < 0.05, key
 
 
 def test_rigid_bed_moving_with_floor_has_zero_T():
