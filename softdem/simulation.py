@@ -98,6 +98,9 @@ class Simulation:
         if lost:
             warnings.warn(f"{lost} contact histories of the State had no contact in the "
                           "neighbour list and were dropped", RuntimeWarning, stacklevel=2)
+        # the first force evaluation must not alter the given history (its Coulomb check
+        # sees full-step velocities): keep the history as given
+        hist0, ph0 = self.hist.copy(), self.ph.copy()
         st = K.initial_forces(self.pa, self.pc, self.pv, self.ph, self.xref, self.start,
                               self.nbr, self.hist, self.esrr, self.esmm, self.bounds,
                               self.pbounds, self.fb, self.pfb, self.acc, self.acc2, self.dh,
@@ -105,6 +108,8 @@ class Simulation:
                               self.dmax, self.box, self.periodic, self.prm, self.iprm,
                               self.edges, self.t_origin, self.plast, self.out)
         self._raise_status(st)
+        self.hist[...] = hist0
+        self.ph[...] = ph0
         self.pfirst = self.plast.copy()
         self.dh[:] = 0.0
         self.dmax[:] = 0.0
@@ -452,12 +457,7 @@ class Simulation:
             if cap != self.nbr.shape[0]:
                 self._alloc_list(cap)
             for k in _DYN:
-                a = getattr(self, k)
-                src = d[k]
-                if a.shape != src.shape:
-                    a = np.empty_like(src)
-                    setattr(self, k, a)
-                a[...] = src
+                setattr(self, k, np.array(d[k]))
             self.t_origin = float(meta["t_origin"])
             self.held_initial = float(meta["held_initial"])
             self._pot0 = float(meta["pot0"])

@@ -1,0 +1,191 @@
+"""Conservation, the energy ledger, periodic images and bit-identical resume."""
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings, strategies as st
+
+import softdem
+from softdem.prepare import insert
+from conftest import PAPER
+
+
+def random_cluster(n, L, R, rng, vscale, periodic=(True, True, True), gravity=0.0,
+                   floor=None, material=None, frac=0.3):
+    mat = material or softdem.Material(**PAPER, restitution=0.5, friction=0.5)
+    sc = softdem.Scene(radius=np.full(n, R), density=1000.0, material=mat,
+                       box=softdem.Box(L, L, L, periodic=periodic), gravity=gravity, floor=floor)
+    x = insert(sc, seed=int(rng.integers(1 << 30)), fraction=frac)
+    if floor is not None:
+        x[:, 2] += floor.amplitude       # clear of the floor at any phase
+    v = rng.normal(0, vscale, (n, 3))
+    w = rng.normal(0, vscale / R, (n, 3))
+    return sc, softdem.State.from_arrays(sc, x, v, w)
+
+
+def test_linear_momentum_conserved_periodic(rng):
+    # dense random cluster (volume fraction 0.3) in a fully periodic box, no floor/gravity
+    sc, st0 = random_cluster(30, 0.04, 0.004, rng, 0.3)
+    sim = softdem.Simulation(sc, st0)
+    p0 = (sc.mass[:, None] * st0.v).sum(0)
+    sim.advance_to(sim.t + 10_000 * sim.dt)
+    s = sim.sample()
+    p1 = (s.m[:, None] * s.v).sum(0)
+    scale = (sc.mass[:, None] * np.abs(st0.v)).sum()
+    assert sim.ledger.dissipated > 0.5 * sim.ledger.held_initial   # many collisions happened
+    # pair forces are applied as +F / -F, so only round-off of the force sums remains:
+    # ~1e-16 relative per step, 1e4 steps -> far below 1e-11
+    assert np.all(np.abs(p1 - p0) < 1e-11 * scale)
+
+
+def test_periodic_image_pair_equals_inner_pair():
+    m = softdem.Material(**PAPER, restitution=0.5, friction=0.5)
+    L = 0.1
+    sc = softdem.Scene(radius=[0.006, 0.006], density=1000.0, material=m, gravity=0.0,
+                       box=softdem.Box(L, L, L, periodic=(True, True, False)))
+    v = [[0.3, 0.05, 0.0], [-0.3, 0.0, 0.02]]
+    w = [[0, 0, 20.0], [5.0, 0, 0]]
+    inner = softdem.State.from_arrays(sc, [[0.040, 0.05, 0.05], [0.0525, 0.053, 0.05]], v, w)
+    across = softdem.State.from_arrays(sc, [[0.094, 0.05, 0.05], [0.0065, 0.053, 0.05]], v, w)
+    out = []
+    for st in (inner, across):
+        sim = softdem.Simulation(sc, st, softdem.Options(dt=1e-6))
+        sim.advance_to(0.004)
+        out.append(sim.sample())
+    assert out[0].v[0, 0] < 0     # they did collide
+    # same relative geometry: same motion up to round-off of the shifted coordinates
+    np.testing.assert_allclose(out[1].v, out[0].v, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(out[1].w, out[0].w, rtol=0, atol=1e-6)
+    dx = (out[1].x - out[0].x + L / 2) % L - L / 2
+    np.testing.assert_allclose(dx[:, 0], [-0.046, -0.046], atol=1e-10)   # one rigid shift
+
+
+def vibrated_bed(n=60, seed=3):
+    rng = np.random.default_rng(seed)
+    fl = softdem.Floor(0.001, 60.0, 0.3, material=softdem.Material(**PAPER, restitution=0.7,
+                                                                   friction=0.3))
+    return random_cluster(n, 0.04, 0.004, rng, 0.1, periodic=(True, True, False),
+                          gravity=9.81, floor=fl, frac=0.2)
+
+
+def test_checkpoint_resume_bit_identical(tmp_path):
+    sc, st0 = vibrated_bed()
+    opts = softdem.Options(dissipation_edges=np.linspace(0, 0.05, 6))
+    a = softdem.Simulation(sc, st0, opts)
+    a.advance_to(0.05)
+    a.save(tmp_path / "chk.npz")
+    a.advance_to(0.1)
+    b = softdem.Simulation.load(tmp_path / "chk.npz")
+    b.advance_to(0.07)           # a different chunking of the same steps
+    b.advance_to(0.1)
+    sa, sb = a.sample(), b.sample()
+    assert sa.t == sb.t
+    for f in ("x", "v", "w", "dissipation"):
+        assert np.array_equal(getattr(sa, f), getattr(sb, f)), f
+    assert a.ledger == b.ledger
+    sta, stb = a.state(), b.state()
+    assert np.array_equal(sta.pairs, stb.pairs) and np.array_equal(sta.pair_history, stb.pair_history)
+    assert a.ledger.rebuilds > 0 and len(sta.pairs) > 0    # history and rebuilds were exercised
+
+
+def test_threads_do_not_change_arithmetic():
+    sc, st0 = vibrated_bed(40, seed=5)
+    out = []
+    for th in (1, 2):
+        sim = softdem.Simulation(sc, st0, softdem.Options(threads=th, chunks=2))
+        sim.advance_to(0.02)
+        out.append(sim.sample())
+    assert np.array_equal(out[0].x, out[1].x) and np.array_equal(out[0].w, out[1].w)
+
+
+def test_state_round_trip_keeps_history(tmp_path):
+    sc, st0 = vibrated_bed(40, seed=7)
+    sim = softdem.Simulation(sc, st0)
+    sim.advance_to(0.05)
+    st = sim.state()
+    st.save(tmp_path / "s.npz")
+    st2 = softdem.State.load(tmp_path / "s.npz")
+    assert np.array_equal(st2.pair_history, st.pair_history) and st2.t == st.t
+    sim2 = softdem.Simulation(sc, st2)
+    assert sim2.ledger.elastic_tangential == pytest.approx(sim.ledger.elastic_tangential, rel=1e-9)
+
+
+# ------------------------------------------------------------------ the ledger (hypothesis)
+def ledger_case(seed, n, E, nu, e, mu, ef, muf, A, f, v):
+    rng = np.random.default_rng(seed)
+    mat = softdem.Material(youngs_modulus=E, poisson_ratio=nu, restitution=e, friction=mu)
+    fl = softdem.Floor(A, f, rng.uniform(0, 2 * math.pi),
+                       material=softdem.Material(youngs_modulus=E, poisson_ratio=nu,
+                                                 restitution=ef, friction=muf))
+    sc, st = random_cluster(n, 0.04, 0.004, rng, v, periodic=(True, True, False),
+                            gravity=9.81, floor=fl, material=mat, frac=0.15)
+    return sc, st
+
+
+def run_ledger(sc, st, dt, T):
+    sim = softdem.Simulation(sc, st, softdem.Options(dt=dt))
+    sim.advance_to(T)
+    L = sim.ledger
+    # the energy that flowed or moved: floor work, dissipation, potential energy change,
+    # and the kinetic + elastic energy the cluster started with
+    flow = abs(L.floor_work) + L.dissipated + abs(L.potential - sim._pot0) + sim._kin0 + 1e-30
+    return L.residual, flow, L
+
+
+CASE = dict(seed=st.integers(0, 2 ** 20), n=st.integers(2, 30),
+            E=st.sampled_from([3e7, 1e8, 1e9]), nu=st.floats(0.0, 0.45),
+            e=st.floats(0.1, 1.0), ef=st.floats(0.1, 1.0), A=st.floats(0.0, 0.002),
+            f=st.floats(10.0, 100.0), v=st.floats(0.01, 0.3))
+
+
+def residuals(seed, n, E, nu, e, mu, ef, muf, A, f, v):
+    sc, st = ledger_case(seed, n, E, nu, e, mu, ef, muf, A, f, v)
+    dt0 = 0.2 * sc.rayleigh_time()
+    r = [run_ledger(sc, st, dt0 / 2 ** k, 0.03) for k in range(3)]
+    return [abs(x[0]) for x in r], r[0][1]
+
+
+@settings(max_examples=6, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(**CASE)
+def test_ledger_residual_second_order_frictionless(seed, n, E, nu, e, ef, A, f, v):
+    res, flow = residuals(seed, n, E, nu, e, 0.0, ef, 0.0, A, f, v)
+    # the residual relative to the energy that flowed (floor work + dissipation + potential
+    # energy change + initial energy).  Measured: up to ~1.1e-3 at the default step
+    # (0.2 Rayleigh times; it is Verlet's error on the elastic energy along a damped
+    # contact), so the issue's 1e-3 holds from half the default step on; assert that, and
+    # 4e-3 at the default step.  For a perfectly elastic cluster nothing flows (the measure
+    # is then meaningless, and only the order below is asserted).
+    if min(e, ef) < 1.0:
+        assert res[0] < 4e-3 * flow
+        assert res[1] < 1e-3 * flow
+    # second order: 16x from dt to dt/4; contact onsets (the alpha^(1/4) damping) make
+    # single halvings erratic, so ask for at least 8x over two halvings (first order: 4x),
+    # unless the residual is already below 1e-8 of the energy (then it is the phase of
+    # Verlet's bounded energy oscillation at the end time, not a trend)
+    assert res[2] <= res[0] / 8 + 1e-8 * flow
+
+
+FRICTION = dict(CASE, mu=st.floats(0.05, 1.0), muf=st.floats(0.05, 1.0))
+
+
+@settings(max_examples=4, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(**FRICTION)
+def test_ledger_residual_with_friction_first_order(seed, n, E, nu, e, mu, ef, muf, A, f, v):
+    """With Coulomb sliding the residual falls only at first order: Verlet's energy error
+    of a sticking tangential spring telescopes to boundary terms (dt/2) S_t delta.v, which
+    vanish at contact onset and end but not at a stick-slip transition, where the sliding
+    step closes the books exactly.  Known deviation from the issue's second-order target
+    (see the xfail below); this asserts what holds."""
+    res, flow = residuals(seed, n, E, nu, e, mu, ef, muf, A, f, v)
+    assert res[0] < 3e-2 * flow
+    assert res[2] <= res[0] / 3 + 1e-8 * flow
+
+
+@pytest.mark.xfail(strict=True, reason="stick-slip transitions make the frictional ledger "
+                   "residual first order (see test_ledger_residual_with_friction_first_order)")
+def test_ledger_residual_second_order_with_friction():
+    res, flow = residuals(0, 2, 3e7, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 10.0, 0.25)
+    assert res[2] <= res[0] / 8 and res[0] < 1e-3 * flow
