@@ -8,7 +8,40 @@ Set ``NUMBA_DISABLE_JIT=1`` to run every kernel as plain Python (coverage, debug
 """
 from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
+
 import numba
+
+
+def _invalidate_stale_cache() -> None:
+    """numba's cache tracks each function's own file only: a kernel cached in loop.py keeps an
+    old copy of a helper edited in floor_events.py. Hash every source file of the package and
+    drop the package's cache files when the hash changed."""
+    here = Path(__file__).resolve().parent
+    h = hashlib.sha1()
+    for p in sorted(here.glob("*.py")):
+        h.update(p.name.encode())
+        h.update(p.read_bytes())
+    digest = h.hexdigest()
+    cache = here / "__pycache__"
+    stamp = cache / "ed_bed_sources.sha1"
+    try:
+        if stamp.exists() and stamp.read_text() == digest:
+            return
+        cache.mkdir(exist_ok=True)
+        for f in cache.iterdir():
+            if f.suffix in (".nbi", ".nbc"):
+                f.unlink()
+        tmp = stamp.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(digest)
+        os.replace(tmp, stamp)
+    except OSError:  # read-only install: numba falls back to its own cache locations
+        pass
+
+
+_invalidate_stale_cache()
 
 FLAGS = dict(fastmath=False, cache=True, nogil=True, error_model="numpy")
 

@@ -87,6 +87,24 @@ def _descend_time(h, vz0, g, level):
 
 
 @njit
+def _last_descend_time(h, vz0, g, level):
+    """tau >= 0 after which h + vz0 tau - g tau^2/2 stays below ``level``: the descending
+    crossing (the larger root), also when the sphere starts at or below the level and rises
+    first (just after a bounce). 0 if it never rises above the level again; inf without gravity
+    unless it descends."""
+    c = h - level
+    if g > 0.0:
+        disc = vz0 * vz0 + 2.0 * g * c
+        if disc < 0.0:
+            return 0.0
+        r = (vz0 + math.sqrt(disc)) / g
+        return r if r > 0.0 else 0.0
+    if vz0 < 0.0:
+        return c / (-vz0) if c > 0.0 else 0.0
+    return np.inf
+
+
+@njit
 def _root_fprime(lo, hi, t0, vz0, g, A, w, phi):
     """Zero of the monotone f' on [lo, hi] (sign change assumed), by bisection to the ulp."""
     flo = _dgap(lo, t0, vz0, g, A, w, phi)
@@ -180,7 +198,7 @@ def floor_contact_time(t0, z0, vz0, R, g, A, w, phi, tmax):
     ta = t0 + _descend_time(h0, vz0, g, A)
     if ta > tmax:
         return np.inf, np.inf
-    tb = t0 + _descend_time(h0, vz0, g, -A)
+    tb = t0 + _last_descend_time(h0, vz0, g, -A)
     recheck = np.inf
     if tb > tmax:
         tb = tmax

@@ -9,7 +9,7 @@ import numpy as np
 from hypothesis import given, settings, strategies as st
 
 from ed_bed.floor_events import (floor_acc, floor_contact_time, floor_pos, takeoff_time,
-                                 _descend_time)
+                                 _last_descend_time)
 
 G = 9.81
 R = 0.006
@@ -22,7 +22,7 @@ def gap(t, t0, z0, vz0, A, w, phi):
 
 def brute(t0, z0, vz0, A, w, phi, n=40000):
     """Dense scan from t0 to where the parabola is certainly below the floor, then bisection."""
-    tb = t0 + _descend_time(z0 - R, vz0, G, -A)
+    tb = t0 + _last_descend_time(z0 - R, vz0, G, -A)
     ts = np.linspace(t0, tb, n)
     tau = ts - t0
     f = (z0 - R) + tau * (vz0 - 0.5 * G * tau) - A * np.sin(w * ts + phi)
@@ -114,3 +114,22 @@ def test_still_floor_root_is_the_parabola_root(h, vz0, t0):
     assert r < math.inf
     assert abs(r - exact) <= 1e-12 * max(1.0, exact)
     assert gap(r, t0, z0, vz0, 0.0, 0.0, 0.0) <= 0.0
+
+
+@settings(deadline=None, max_examples=100, derandomize=True)
+@given(A=st.sampled_from([0.0, 0.001]), u=st.floats(1e-6, 2.0), t0=st.floats(0.0, 10.0),
+       at_trough=st.booleans())
+def test_rebound_from_the_floor_finds_the_next_impact(A, u, t0, at_trough):
+    # just after a bounce (gap 0) the next impact must be found, also where the floor is at
+    # its lowest (the certain-contact level -A is then the sphere's own level)
+    f = 20.0
+    w = 2 * math.pi * f
+    phi = 0.0
+    if at_trough and A > 0:
+        phi = -math.pi / 2 - w * t0  # s(t0) = -A
+    z0 = R + floor_pos(t0, A, w, phi)
+    vz0 = A * w * math.cos(w * t0 + phi) + u
+    r, _ = floor_contact_time(t0, z0, vz0, R, G, A, w, phi, math.inf)
+    assert t0 < r < math.inf
+    if A == 0.0:
+        assert abs((r - t0) - 2 * vz0 / G) <= 1e-12 * max(1.0, r)

@@ -1,0 +1,138 @@
+"""The stepping protocol: sampling never changes the trajectory, save/load continues exactly,
+Sample fields, checking mode finds no overlap."""
+import math
+
+import numpy as np
+import pytest
+
+import ed_bed
+from ed_bed._geometry import worst_overlap
+from ed_bed._prepare import bulk_scene_state
+from ed_bed.pour import _insert
+
+ENGINE_ARRAYS = ("X", "V", "W", "TP", "TL", "RIDE", "CNT", "CC", "EVT", "EVK", "EVP", "TREE",
+                 "LED", "CNTR", "DH")
+
+
+def small_bed(n=150, ew=0.5, f=60.0, A=0.001, friction=0.0, seed=0):
+    floor = ed_bed.Floor(amplitude=A, frequency=f, restitution=ew)
+    sc = ed_bed.Scene(radius=np.full(n, 0.006), restitution=0.5, friction=friction,
+                      tangential_restitution=0.3, box=ed_bed.Box(0.06, 0.06, 0.6), floor=floor)
+    x = _insert(sc, np.random.default_rng(seed), 0.2)
+    return sc, ed_bed.State.from_arrays(sc, x=x)
+
+
+def test_sampling_does_not_change_the_trajectory():
+    sc, st = small_bed(friction=0.5)
+    opts = ed_bed.Options(dissipation_edges=np.linspace(0, 0.1, 11))
+    a = ed_bed.Simulation(sc, st, opts)
+    a.advance_to(0.4)
+    b = ed_bed.Simulation(sc, st, opts)
+    for k in range(1, 401):
+        b.advance_to(k * 0.001)
+        b.sample()
+        _ = b.ledger
+        b.state()
+    assert b.t == a.t == 0.4
+    for name in ENGINE_ARRAYS:
+        assert np.array_equal(a._a[name], b._a[name]), name  # bit-identical
+    assert a.ledger.collisions > 100 and a.ledger.riding_entries >= 0
+
+
+def test_save_load_continues_bit_identically(tmp_path):
+    sc, st = small_bed()
+    a = ed_bed.Simulation(sc, st)
+    a.advance_to(0.3)
+    b = ed_bed.Simulation(sc, st)
+    b.advance_to(0.1)
+    p = tmp_path / "ck.npz"
+    b.save(p)
+    c = ed_bed.Simulation.load(p)
+    c.advance_to(0.3)
+    for name in ENGINE_ARRAYS:
+        assert np.array_equal(a._a[name], c._a[name]), name
+    assert c.ledger.to_dict() == a.ledger.to_dict()
+
+
+def test_sample_fields():
+    phi = 0.7
+    floor = ed_bed.Floor(amplitude=0.001, frequency=30.0, phase=phi, restitution=0.5)
+    sc = ed_bed.Scene(radius=[0.006, 0.005], density=[1000.0, 2000.0], restitution=0.25,
+                      box=ed_bed.Box(0.08, 0.08, 1.0), floor=floor)
+    st = ed_bed.State.from_arrays(sc, x=[[0.079, 0.04, 0.05], [0.02, 0.03, 0.1]],
+                                  v=[[1.0, 0, 0], [0, -1.0, 0]])
+    sim = ed_bed.Simulation(sc, st, ed_bed.Options(dissipation_edges=[0, 0.01, 0.02]))
+    sim.advance_to(0.123)
+    s = sim.sample()
+    assert s.t == 0.123
+    assert math.isclose(s.phase, (30.0 * 0.123 + phi / (2 * math.pi)) % 1.0, abs_tol=1e-12)
+    assert math.isclose(s.floor_z, 0.001 * math.sin(2 * math.pi * 30 * 0.123 + phi), abs_tol=1e-15)
+    assert math.isclose(s.floor_v, 0.001 * 2 * math.pi * 30 * math.cos(2 * math.pi * 30 * 0.123 + phi),
+                        abs_tol=1e-13)
+    assert s.x.shape == (2, 3) and s.v.shape == (2, 3) and s.w.shape == (2, 3)
+    assert np.all((s.x[:, 0] >= 0) & (s.x[:, 0] < 0.08) & (s.x[:, 1] >= 0) & (s.x[:, 1] < 0.08))
+    assert np.allclose(s.m, [1000 * 4 / 3 * math.pi * 0.006 ** 3, 2000 * 4 / 3 * math.pi * 0.005 ** 3])
+    assert np.array_equal(s.r, [0.006, 0.005])
+    assert s.box == (0.08, 0.08, 1.0)
+    assert s.dissipation.shape == (2,) and s.dissipation_edges.shape == (3,)
+    for arr in (s.x, s.v, s.w, s.m, s.r, s.dissipation):
+        assert not arr.flags.writeable
+    # wrapped x: sphere 0 left through x = Lx at 1 m/s: 0.079 + 0.123 = 0.202 -> 0.042
+    assert math.isclose(s.x[0, 0], (0.079 + 0.123) % 0.08, rel_tol=1e-12)
+    # z is from the floor's mean position: free fall from 0.1 without a collision yet?
+    led = sim.ledger
+    assert set(["floor_work", "lid_work", "dissipated_pp_normal", "dissipated_pp_tangential",
+                "dissipated_pf_normal", "dissipated_pf_tangential", "kinetic_translational",
+                "kinetic_rotational", "potential", "elastic", "held", "held_initial",
+                "dissipated", "residual", "events", "tc_elastic"]) <= set(led.to_dict())
+    # the dissipation by height sums to the pf + pp dissipation booked inside the bins
+    assert np.sum(s.dissipation) <= led.dissipated * (1 + 1e-12)
+
+
+def test_no_overlap_in_checking_mode():
+    # dense elastic bulk and an inelastic bed on the floor: after every collision no pair
+    # overlaps by more than 1e-9 of the contact distance (OverlapError otherwise)
+    scene, state = bulk_scene_state(500, 0.4)
+    sim = ed_bed.Simulation(scene, state, ed_bed.Options(tc=0.0, check_overlap=True))
+    sim.advance_to(10.0)
+    assert sim.ledger.collisions > 40000
+    s = sim.sample()
+    assert worst_overlap(s.x, s.r, np.array(s.box), np.array([True] * 3))[2] < 1e-9
+    sc, st = small_bed(n=300, ew=0.5, f=100.0)
+    sim = ed_bed.Simulation(sc, st, ed_bed.Options(check_overlap=True))
+    sim.advance_to(0.6)
+    assert sim.ledger.collisions > 10000
+    s = sim.sample()
+    assert worst_overlap(s.x, s.r, np.array(s.box), np.array([True, True, False]))[2] < 1e-9
+    assert np.all(s.x[:, 2] - s.r - s.floor_z >= -1e-12)
+
+
+def test_two_spheres_in_empty_space():
+    sc = ed_bed.Scene(radius=[0.006, 0.006], restitution=0.5,
+                      box=ed_bed.Box(0.1, 0.1, 0.1, (False, False, False)), gravity=0.0)
+    st = ed_bed.State.from_arrays(sc, x=[[0.04, 0.05, 0.05], [0.06, 0.05, 0.05]],
+                                  v=[[0.5, 0, 0], [-0.5, 0, 0]])
+    sim = ed_bed.Simulation(sc, st)
+    sim.advance_to(0.02)
+    s = sim.sample()
+    # head-on, e = 0.5: they meet after 8 mm / 1 m/s = 8 ms and leave at -+0.25 m/s
+    assert np.allclose(s.v[:, 0], [-0.25, 0.25], rtol=1e-12)
+    assert np.allclose(s.x[:, 0], [0.044 - 0.25 * 0.012, 0.056 + 0.25 * 0.012], rtol=1e-12)
+    assert sim.ledger.collisions == 1
+    assert math.isclose(sim.ledger.dissipated_pp_normal, 0.25 * sc.mass[0] * (1 - 0.25) * 1.0, rel_tol=1e-12)
+
+
+def test_event_storm_is_named_and_bounded():
+    # inelastic collapse without the TC rule and without riding: a sphere dropped on a still
+    # floor with e_w = 0.5 chatters towards infinitely many impacts in a finite time
+    floor = ed_bed.Floor(restitution=0.5)
+    sc = ed_bed.Scene(radius=[0.006], box=ed_bed.Box(0.08, 0.08, 1.0), floor=floor)
+    sim = ed_bed.Simulation(sc, ed_bed.State.from_arrays(sc, x=[[0.04, 0.04, 0.01]]),
+                            ed_bed.Options(tc=0.0, sticking_threshold=0.0))
+    with pytest.raises(ed_bed.EventStorm, match="Options.tc") as err:
+        sim.advance_to(1.0)
+    assert "at t = " in str(err.value) and "heights z" in str(err.value)
+    # with the defaults the sphere rides instead
+    sim = ed_bed.Simulation(sc, ed_bed.State.from_arrays(sc, x=[[0.04, 0.04, 0.01]]))
+    sim.advance_to(1.0)
+    assert sim.sample().riding[0] and sim.ledger.events < 100
