@@ -1,0 +1,128 @@
+"""``python -m studies bench ed_bed [--quick]``: speed of the event-driven engine.
+
+1. Elastic hard spheres in a periodic cube, N = 1000 and 10000, packing 0.1 and 0.4: sphere-
+   sphere collisions per CPU second (cell crossings and other events not counted, as DynamO
+   counts), against DynamO's figures measured on this machine (Release build): 55-60 thousand
+   at 0.1, 73-82 thousand at 0.4.
+2. The paper's bed (1440 spheres, d = 12 mm, rho = 1000, e = 0.25 with the TC rule, elastic
+   floor, 80 x 80 mm periodic, A = 1 mm, f = 100 Hz): a transient, then statistics sampled every
+   1 ms (each sample synchronised and histogrammed by height, as an observer would); wall seconds
+   per simulated second; target 6 s of statistics after 1 s of transient in under 2 minutes.
+3. Peak resident memory of the process.
+
+Figures on a shared machine are noisy: each elastic case is timed ``--repeat`` times and the
+best is kept.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import resource
+import time
+
+import numpy as np
+
+DYNAMO = {0.1: (55e3, 60e3), 0.4: (73e3, 82e3)}
+
+
+def _elastic(n, eta, collisions, repeat):
+    import ed_bed
+    from ed_bed._prepare import bulk_scene_state
+
+    scene, state = bulk_scene_state(n, eta, seed=0)
+    sim = ed_bed.Simulation(scene, state, ed_bed.Options(tc=0.0))
+    # melt the lattice (about 5 collisions per sphere) and estimate the rate
+    rate_guess = 4 * math.sqrt(math.pi) * (6 * eta / math.pi) * (2 - eta) / (2 * (1 - eta) ** 3)
+    sim.advance_to(10.0 / rate_guess)
+    best = None
+    for _ in range(repeat):
+        L0 = sim.ledger
+        span = 2.0 * collisions / (n * rate_guess)
+        c0 = time.process_time()
+        sim.advance_to(sim.t + span)
+        cpu = time.process_time() - c0
+        L = sim.ledger
+        col = L.collisions - L0.collisions
+        ev = L.events - L0.events
+        r = (col / cpu, ev / cpu, ev / col, cpu, col)
+        if best is None or r[0] > best[0]:
+            best = r
+    return best
+
+
+def _paper_bed(transient, duration, sample_dt):
+    import ed_bed
+    from ed_bed.pour import _insert
+
+    floor = ed_bed.Floor(amplitude=0.001, frequency=100.0, restitution=1.0)
+    scene = ed_bed.Scene(radius=np.full(1440, 0.006), density=1000.0, restitution=0.25,
+                         box=ed_bed.Box(0.08, 0.08, 1.0), floor=floor)
+    x = _insert(scene, np.random.default_rng(0), 0.3)
+    edges = np.arange(0.0, 0.6 + 1e-9, 0.006)
+    sim = ed_bed.Simulation(scene, ed_bed.State.from_arrays(scene, x=x),
+                            ed_bed.Options(dissipation_edges=edges))
+    w0 = time.perf_counter()
+    sim.advance_to(transient)
+    w1 = time.perf_counter()
+    counts = np.zeros(len(edges) - 1)
+    t = transient
+    k = 0
+    L0 = sim.ledger
+    while t < transient + duration - 1e-12:
+        t = min(t + sample_dt, transient + duration)
+        sim.advance_to(t)
+        s = sim.sample()
+        counts += np.histogram(s.x[:, 2], edges)[0]
+        k += 1
+    w2 = time.perf_counter()
+    L = sim.ledger
+    return dict(wall_transient=w1 - w0, wall_stats=w2 - w1, per_sim_s=(w2 - w0) / (transient + duration),
+                events=L.events - L0.events, collisions=L.collisions - L0.collisions,
+                tc=L.tc_elastic, samples=k, residual=L.residual / L.flowed,
+                events_per_s=(L.events - L0.events) / (w2 - w1))
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(prog="python -m studies bench ed_bed", description=__doc__,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--quick", action="store_true", help="short runs (about a minute)")
+    p.add_argument("--repeat", type=int, default=None, help="timings per elastic case (best kept)")
+    p.add_argument("--skip-paper", action="store_true", help="only the elastic systems")
+    a = p.parse_args(argv)
+    repeat = a.repeat if a.repeat is not None else (1 if a.quick else 3)
+    ncol = 2e5 if a.quick else 1e6
+
+    t0 = time.perf_counter()
+    import ed_bed  # noqa: F401
+    from ed_bed._prepare import bulk_scene_state
+    import ed_bed as eb
+    sc, st = bulk_scene_state(64, 0.1)
+    eb.Simulation(sc, st, eb.Options(tc=0.0)).advance_to(0.1)  # compile (or load the cache)
+    print(f"ed_bed benchmark ({'quick' if a.quick else 'full'}); import + compile/cache load "
+          f"{time.perf_counter() - t0:.1f} s")
+    print("elastic hard spheres, periodic cube (collisions per CPU second; DynamO Release here: "
+          "55-60k at 0.1, 73-82k at 0.4)")
+    for n in (1000, 10000):
+        for eta in (0.1, 0.4):
+            r = _elastic(n, eta, ncol, repeat)
+            lo, hi = DYNAMO[eta]
+            print(f"  N={n:5d} packing={eta:.1f}: {r[0]:9.3g} collisions/CPU-s "
+                  f"({r[0] / hi:.1f}-{r[0] / lo:.1f}x DynamO), {r[1]:9.3g} events/CPU-s, "
+                  f"{r[2]:.2f} events per collision, {r[4]:.0f} collisions in {r[3]:.2f} s")
+    if not a.skip_paper:
+        tr, du = (0.3, 0.5) if a.quick else (1.0, 6.0)
+        b = _paper_bed(tr, du, 0.001)
+        total = b["wall_transient"] + b["wall_stats"]
+        print(f"paper bed 1440 spheres, 1 mm / 100 Hz, TC rule: {tr:g} s transient + {du:g} s "
+              f"statistics ({b['samples']} samples) in {total:.1f} s wall "
+              f"({b['per_sim_s']:.2f} wall s per simulated s; target: 7 s in < 120 s)")
+        print(f"  statistics: {b['events']} events, {b['collisions']} collisions "
+              f"({b['tc']} TC-elastic in all), {b['events_per_s']:.3g} events/wall-s, "
+              f"ledger residual {b['residual']:.1e} of the energy flowed")
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print(f"peak memory (resident): {peak:.0f} MB")
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())
