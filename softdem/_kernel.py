@@ -67,7 +67,7 @@ def _bin(edges, z):
 
 @njit
 def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb, acc, dh,
-                  diag, box, periodic, prm, iprm, zf, vf, dtinc, edges):
+                  diag, box, periodic, prm, iprm, zf, vf, vfh, dtinc, edges):
     """Contact forces of the rows of chunk c into fb[c]; ledger partials into acc[c]."""
     n = pa.shape[0]
     fbc = fb[c]
@@ -222,7 +222,21 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
             if nbin > 0:
                 ib = _bin(edges, za - (ra - 0.5 * alpha) * nz)
                 if ib >= 0:
-                    dh[c, ib] += dtinc * (p_n + p_t) + q_t
+                    # the work of the dissipative forces at v_{k+1} ~ v_h + (dt/2) a_k
+                    # (what the ledger books exactly per particle), plus the spring terms
+                    hh = 0.5 * dtinc
+                    ux = vhx + hh * (pa[a, F] * pc[a, IM_] - pa[b, F] * pc[b, IM_])
+                    uy = vhy + hh * (pa[a, F + 1] * pc[a, IM_] - pa[b, F + 1] * pc[b, IM_])
+                    uz = vhz + hh * (pa[a, F + 2] * pc[a, IM_] - pa[b, F + 2] * pc[b, IM_])
+                    if rot:
+                        sx = hh * (ra * pa[a, T] * pc[a, II_] + rb * pa[b, T] * pc[b, II_])
+                        sy = hh * (ra * pa[a, T + 1] * pc[a, II_] + rb * pa[b, T + 1] * pc[b, II_])
+                        sz = hh * (ra * pa[a, T + 2] * pc[a, II_] + rb * pa[b, T + 2] * pc[b, II_])
+                        ux -= sy * nz - sz * ny
+                        uy -= sz * nx - sx * nz
+                        uz -= sx * ny - sy * nx
+                    pw_ = -(fd * (ux * nx + uy * ny + uz * nz) + bx * ux + by * uy + bz * uz)
+                    dh[c, ib] += dtinc * pw_ + q_t
         fbc[a, 0] += fax
         fbc[a, 1] += fay
         fbc[a, 2] += faz
@@ -263,7 +277,8 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
                 sg = 1.0
                 o = 0
                 zc = zf
-                vwall = vf
+                # the contact law sees half-step velocities: the floor's at t - dt/2
+                vwall = vfh
             else:
                 if not has_lid:
                     continue
@@ -326,7 +341,15 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
             if nbin > 0:
                 ib = _bin(edges, zc)
                 if ib >= 0:
-                    dh[c, ib] += dtinc * (p_n + p_t) + q_t
+                    hh = 0.5 * dtinc
+                    ux = vhx + hh * pa[a, F] * pc[a, IM_]
+                    uy = vhy + hh * pa[a, F + 1] * pc[a, IM_]
+                    uz = pa[a, V + 2] + hh * pa[a, F + 2] * pc[a, IM_] - (vf if side == 0 else 0.0)
+                    if rot:
+                        ux -= sg * ra * hh * pa[a, T + 1] * pc[a, II_]
+                        uy += sg * ra * hh * pa[a, T] * pc[a, II_]
+                    pw_ = -(sg * (fn - fel) * uz + bx * ux + by * uy)
+                    dh[c, ib] += dtinc * pw_ + q_t
     acc[c, A_FLOOR] = pw
     acc[c, A_QPFT] = qpf
     acc[c, A_FFLOOR] = ffl
@@ -513,9 +536,10 @@ def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, es
         counters[0] += 1
         t = prm[P_T0] + counters[0] * dt
         zf, vf = _floor_at(prm, iprm, t)
+        zfh, vfh = _floor_at(prm, iprm, t - 0.5 * dt)
         for c in range(nch):
             _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb,
-                          acc, dh, diag, box, periodic, prm, iprm, zf, vf, dt, edges)
+                          acc, dh, diag, box, periodic, prm, iprm, zf, vf, vfh, dt, edges)
         for c in range(nch):
             _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, True,
                          dmax, bad, acc2)
@@ -554,9 +578,10 @@ def advance_parallel(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, 
         counters[0] += 1
         t = prm[P_T0] + counters[0] * dt
         zf, vf = _floor_at(prm, iprm, t)
+        zfh, vfh = _floor_at(prm, iprm, t - 0.5 * dt)
         for c in prange(nch):
             _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb,
-                          acc, dh, diag, box, periodic, prm, iprm, zf, vf, dt, edges)
+                          acc, dh, diag, box, periodic, prm, iprm, zf, vf, vfh, dt, edges)
         for c in prange(nch):
             _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, True,
                          dmax, bad, acc2)
@@ -578,7 +603,7 @@ def initial_forces(pa, pc, pv, ph, xref, start, nbr, hist, esrr, esmm, bounds, p
     nch = fb.shape[0]
     for c in range(nch):
         _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb, acc,
-                      dh, diag, box, periodic, prm, iprm, zf, vf, 0.0, edges)
+                      dh, diag, box, periodic, prm, iprm, zf, vf, vf, 0.0, edges)
     for c in range(nch):
         _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, prm[P_DT], prm[P_G], vf,
                      iprm[I_ROT] != 0, False, dmax, bad, acc2)
