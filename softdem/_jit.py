@@ -17,3 +17,11 @@ njit_parallel = numba.njit(parallel=True, **FLAGS)
 """Decorator for the (single) parallel driver; its loops are ``prange`` over chunks."""
 
 prange = numba.prange
+
+# Threading layer: on these shared machines numba's default choice (TBB) loses most of the
+# second thread to scheduling (measured: 2.1e6 particle-steps/s on two threads against
+# 8.1e6 with OpenMP, 4.5e6 with workqueue).  Prefer OpenMP unless the user chose a layer.
+# This is process-wide and must happen before the first parallel launch.
+import os as _os
+if "NUMBA_THREADING_LAYER" not in _os.environ and "NUMBA_THREADING_LAYER_PRIORITY" not in _os.environ:
+    numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]

@@ -135,7 +135,8 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
     sn = e2 * sra
     fel = (2.0 / 3.0) * sn * alpha
     vn = vpx * nx + vpy * ny + vpz * nz
-    cdn = cn * math.sqrt(sn) * smm
+    qa = math.sqrt(sa * srr) * smm          # sqrt(sqrt(R* alpha) m*), shared by c_n, c_t
+    cdn = cn * math.sqrt(e2) * qa
     fn = fel - cdn * vn
     if clamp and fn < 0.0:
         fn = 0.0
@@ -173,7 +174,7 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
     fsx = -st * h0
     fsy = -st * h1
     fsz = -st * h2
-    cdt = cdn if ct < 0.0 else ct * math.sqrt(st) * smm
+    cdt = cdn if ct < 0.0 else ct * math.sqrt(g8) * qa
     bx = -cdt * vtx
     by = -cdt * vty
     bz = -cdt * vtz

@@ -42,12 +42,12 @@ class Options:
         The energy watchdog fires when the held energy exceeds what the floor put in by more
         than this fraction of the energy scale (held + flowed), > 0.
     threads : int or None
-        numba threads, >= 1; None: numba's default (all cores).
+        numba threads, >= 1; None: 1 (the machine is usually shared; ask for more).
     chunks : int or None
         Number of force-accumulation chunks (each with its own buffer, summed in a fixed
         order), >= 1.  The arithmetic depends on ``chunks`` only, not on ``threads``: runs
-        with equal ``chunks`` are bit-identical whatever the thread count.  None:
-        max(2, threads).
+        with equal ``chunks`` are bit-identical whatever the thread count.  None: = threads
+        (one chunk per thread; a single chunk is fastest on one thread).
     neighbour_capacity : int or None
         Initial capacity of the neighbour list (entries); None: a packing bound.  It grows
         automatically when a rebuild needs more.

@@ -139,7 +139,7 @@ class Simulation:
                                  "(minimum image); reduce Options.skin or enlarge the box")
         self.threads = opts.threads if opts.threads is not None else 1
         self.threads = max(1, min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
-        nch = opts.chunks if opts.chunks is not None else max(2, self.threads)
+        nch = opts.chunks if opts.chunks is not None else self.threads
         self.rot = scene.frictional
         fm = scene.floor_material
         pp = pair_constants(scene.material, None, scene.material.restitution,

@@ -1,0 +1,138 @@
+"""``python -m studies bench softdem [--quick] [--vs-liggghts] [--duration S]``: speed of
+the Hertz-Mindlin DEM on the paper's bed.
+
+The bed: 1440 spheres, d = 12 mm, rho = 1000 kg/m^3, E = 1e8 Pa, nu = 0.25, G = 1e8 Pa
+(as printed), e = 0.25, mu = 0.9; elastic frictionless floor; 80 x 80 mm periodic; settled
+(``softdem.PAPER_BED_SETTLED``), vibrating at 1 mm / 100 Hz, ledger and floor on.  For each
+time step (1e-5 and 1e-6 s) and thread count (1 and 2) it prints particle-steps per
+second, wall seconds per simulated second and the peak resident memory, after a warm-up
+(compilation, cached after the first run); then the time the pour-and-settle takes
+(``softdem.pour``, seed 2014) unless ``--quick``.
+
+``--vs-liggghts`` also runs the LIGGGHTS 3.8 deck of ``../shared/peers/liggghts`` on the
+same scene (settle, then vibrate ``--duration`` at dt = 1e-5 on one process) in the same
+session and prints the ratio, because these machines (2 cores shared with other jobs) are
+too noisy for figures taken at different times.  Reference on this machine: LIGGGHTS
+4.1e6 particle-steps/s at dt = 1e-5; targets 1.5x on one thread, 2.5x on two.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import resource
+import shutil
+import subprocess
+import tempfile
+import time
+
+LIGGGHTS_REF = 4.1e6
+PEER = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "peers", "liggghts")
+
+
+def _peak_mb():
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+
+
+def _case(dt, threads, duration, warmup, repeat):
+    import softdem
+    scene = softdem.paper_scene(0.001, 100.0)
+    state = softdem.State.load(softdem.PAPER_BED_SETTLED)
+    sim = softdem.Simulation(scene, state, softdem.Options(dt=dt, threads=threads))
+    sim.advance_to(warmup)
+    best = None
+    for _ in range(repeat):
+        s0, t0 = sim.steps, sim.t
+        w0 = time.perf_counter()
+        sim.advance_to(t0 + duration)
+        wall = time.perf_counter() - w0
+        rate = scene.n * (sim.steps - s0) / wall
+        if best is None or rate > best[0]:
+            best = (rate, wall / (sim.t - t0), wall, sim.steps - s0)
+    L = sim.ledger
+    return best + (L.residual / max(L.floor_work, 1e-300), L.rebuilds)
+
+
+def _liggghts(duration, workdir, np_=1, tsettle=1.0):
+    exe = shutil.which("liggghts")
+    if exe is None:
+        return None, "liggghts not installed (apt-get install -y liggghts)"
+    src = os.path.abspath(PEER)
+    if not os.path.isdir(src):
+        return None, f"LIGGGHTS deck not found at {src}"
+    d = os.path.join(workdir, "liggghts")
+    shutil.copytree(src, d)
+    def run(args, log):
+        with open(os.path.join(d, log), "w") as fh:
+            subprocess.run(args, cwd=d, stdout=fh, stderr=subprocess.STDOUT, check=True)
+        return open(os.path.join(d, log)).read()
+    restart = "settled.restart"
+    if not os.path.exists(os.path.join(d, restart)):
+        run([exe, "-in", "in.settle", "-var", "dt", "1e-5", "-var", "restart", restart,
+             "-var", "tsettle", str(tsettle)], "settle.out")
+    cmd = [exe, "-in", "in.vibrate", "-var", "dt", "1e-5", "-var", "A", "0.001", "-var", "f",
+           "100", "-var", "restart", restart, "-var", "tequil", str(duration), "-var", "trec",
+           "0", "-var", "thermoevery", "10000"]
+    if np_ > 1:
+        cmd = ["mpirun", "--allow-run-as-root", "-np", str(np_)] + cmd + ["-var", "px", str(np_)]
+    out = run(cmd, f"vibrate{np_}.out")
+    m = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", out)
+    if not m:
+        return None, "could not read LIGGGHTS's loop time"
+    w, p, s, n = m[0]
+    return int(n) * int(s) / float(w), None
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m studies bench softdem", description=__doc__,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="short runs, no settling timing")
+    ap.add_argument("--duration", type=float, default=None,
+                    help="simulated seconds timed per case (default 0.05; --quick 0.01)")
+    ap.add_argument("--repeat", type=int, default=None, help="timed repeats, best kept")
+    ap.add_argument("--dts", default="1e-5,1e-6", help="time steps [s], comma separated")
+    ap.add_argument("--threads", default="1,2", help="thread counts, comma separated")
+    ap.add_argument("--vs-liggghts", action="store_true",
+                    help="run the LIGGGHTS deck on the same scene now and print the ratio")
+    args = ap.parse_args(argv)
+    import numba
+    import softdem
+    dur = args.duration or (0.01 if args.quick else 0.05)
+    rep = args.repeat or (1 if args.quick else 2)
+    dts = [float(x) for x in args.dts.split(",")]
+    ths = [min(int(x), numba.config.NUMBA_NUM_THREADS) for x in args.threads.split(",")]
+    print(f"softdem bench: paper bed, 1440 spheres, 1 mm / 100 Hz, ledger and floor on; "
+          f"{os.cpu_count()} cores (shared: figures are noisy, ~25%); best of {rep}")
+    rates = {}
+    for dt in dts:
+        for th in ths:
+            # at dt = 1e-6 time a tenth of the simulated span (same number of steps order)
+            span = dur if dt >= 1e-5 else dur / 10
+            r, wps, wall, steps, rel, reb = _case(dt, th, span, warmup=min(span, 0.005), repeat=rep)
+            rates[(dt, th)] = r
+            print(f"  dt = {dt:.0e} s, {th} thread{'s' if th > 1 else ' '}: {r:.3e} particle-steps/s "
+                  f"({r / LIGGGHTS_REF:.2f}x LIGGGHTS ref 4.1e6), {wps:8.1f} wall s per simulated s, "
+                  f"{steps} steps in {wall:.2f} s, rebuilds {reb}, residual/floor work {rel:.1e}, "
+                  f"peak RSS {_peak_mb():.0f} MB")
+    if not args.quick:
+        w0 = time.perf_counter()
+        softdem.pour(softdem.paper_scene(), seed=2014)
+        info = softdem.pour.last_info
+        print(f"  settling (softdem.pour, seed 2014, dt = 0.2 t_R): {info['time']:.2f} s simulated "
+              f"in {time.perf_counter() - w0:.1f} s wall ({info['steps']} steps), peak RSS {_peak_mb():.0f} MB")
+    if args.vs_liggghts:
+        with tempfile.TemporaryDirectory() as tmp:
+            lig, err = _liggghts(dur, tmp)
+            if lig is None:
+                print(f"  LIGGGHTS: {err}")
+            else:
+                print(f"  LIGGGHTS 3.8, 1 process, dt = 1e-5: {lig:.3e} particle-steps/s (this session)")
+                for th in ths:
+                    if (1e-5, th) in rates:
+                        print(f"  ratio softdem/LIGGGHTS at dt = 1e-5, {th} thread(s): "
+                              f"{rates[(1e-5, th)] / lig:.2f}x (target {1.5 if th == 1 else 2.5}x)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
