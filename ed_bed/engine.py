@@ -102,7 +102,7 @@ def advance(i, t, X, V, TP, RIDE, R, M, fp, LED):
     TP[i] = t
 
 
-@njit
+@njit(inline="always")
 def cell_bounds(c, k, GF, GI):
     """Lower and upper boundary of cell c along axis k (infinite at the edges of open axes)."""
     nc = GI[k]
@@ -250,7 +250,7 @@ def pair_time_riding(i, j, sx, sy, sz, t, tmax, X, V, TP, RIDE, R, fp):
     return np.inf, tau
 
 
-@njit
+@njit(inline="always")
 def crossing_time(i, X, V, RIDE, CC, fp, GF, GI):
     """Time until sphere i leaves its cell, and the code 2 axis + (1 if upwards)."""
     best = np.inf
@@ -402,7 +402,99 @@ def scan_pairs(i, t, o0, o1, o2, lone, tmax, X, V, TP, RIDE, R, CNT, CC, HEAD, N
     return best, partner, pcnt, kind, nonlin
 
 
-@njit
+@njit(inline="always")
+def scan_free(i, t, o0, o1, o2, lone, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, GF, GI):
+    """``scan_pairs`` for a free sphere among free ones (linear relative motion only): the fast
+    path. Returns (time, partner, partner's counter, kind, riding_seen); when a riding neighbour
+    is met it stops with riding_seen = True and the caller runs ``scan_pairs``."""
+    best = np.inf
+    partner = -1
+    pcnt = 0
+    g = fp[F_G]
+    ncx = GI[0]
+    ncy = GI[1]
+    ncz = GI[2]
+    xi0 = X[i, 0]
+    xi1 = X[i, 1]
+    xi2 = X[i, 2]
+    vi0 = V[i, 0]
+    vi1 = V[i, 1]
+    vi2 = V[i, 2]
+    ri = R[i]
+    ax0 = -1 if lone != 0 else o0
+    ax1 = 2 if lone != 0 else o0 + 1
+    ay0 = -1 if lone != 1 else o1
+    ay1 = 2 if lone != 1 else o1 + 1
+    az0 = -1 if lone != 2 else o2
+    az1 = 2 if lone != 2 else o2 + 1
+    for ox in range(ax0, ax1):
+        cx = CC[i, 0] + ox
+        sx = 0.0
+        if GI[3]:
+            if cx < 0:
+                cx += ncx
+                sx = -GF[0]
+            elif cx >= ncx:
+                cx -= ncx
+                sx = GF[0]
+        elif cx < 0 or cx >= ncx:
+            continue
+        for oy in range(ay0, ay1):
+            cy = CC[i, 1] + oy
+            sy = 0.0
+            if GI[4]:
+                if cy < 0:
+                    cy += ncy
+                    sy = -GF[1]
+                elif cy >= ncy:
+                    cy -= ncy
+                    sy = GF[1]
+            elif cy < 0 or cy >= ncy:
+                continue
+            base = (cx * ncy + cy) * ncz
+            for oz in range(az0, az1):
+                cz = CC[i, 2] + oz
+                sz = 0.0
+                if GI[5]:
+                    if cz < 0:
+                        cz += ncz
+                        sz = -GF[2]
+                    elif cz >= ncz:
+                        cz -= ncz
+                        sz = GF[2]
+                elif cz < 0 or cz >= ncz:
+                    continue
+                j = HEAD[base + cz]
+                while j >= 0:
+                    if j != i:
+                        if RIDE[j]:
+                            return np.inf, -1, 0, K_NONE, True
+                        tau = t - TP[j]
+                        dx = xi0 - (X[j, 0] + V[j, 0] * tau) - sx
+                        dy = xi1 - (X[j, 1] + V[j, 1] * tau) - sy
+                        dz = xi2 - (X[j, 2] + tau * (V[j, 2] - 0.5 * g * tau)) - sz
+                        ux = vi0 - V[j, 0]
+                        uy = vi1 - V[j, 1]
+                        uz = vi2 - (V[j, 2] - g * tau)
+                        b = dx * ux + dy * uy + dz * uz
+                        if b < 0.0:
+                            sig = ri + R[j]
+                            c = dx * dx + dy * dy + dz * dz - sig * sig
+                            if c <= 0.0:
+                                dt = 0.0
+                            else:
+                                u2 = ux * ux + uy * uy + uz * uz
+                                disc = b * b - u2 * c
+                                dt = c / (-b + math.sqrt(disc)) if disc >= 0.0 else np.inf
+                            if t + dt < best:
+                                best = t + dt
+                                partner = j
+                                pcnt = CNT[j]
+                    j = NXT[j]
+    return best, partner, pcnt, (K_PAIR if partner >= 0 else K_NONE), False
+
+
+@njit(inline="always")
 def _finish(i, t, best, kind, partner, pcnt, X, V, RIDE, R, CC, fp, ip, GF, GI,
             EVT, EVK, EVP, EVC, TREE):
     """Add the floor, take-off and lid events to the best so far (absolute time) and schedule."""
@@ -445,8 +537,13 @@ def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
     The best pair event is also kept as i's candidate (PT, PP, PC, PK) for ``predict_cross``."""
     dtc, code = crossing_time(i, X, V, RIDE, CC, fp, GF, GI)
     tcr = t + dtc
-    tp_, pp, pc, pk, nonlin = scan_pairs(i, t, 0, 0, 0, -1, tcr, X, V, TP, RIDE, R, CNT, CC, HEAD,
-                                         NXT, fp, GF, GI)
+    nonlin = True
+    if not RIDE[i]:
+        tp_, pp, pc, pk, nonlin = scan_free(i, t, 0, 0, 0, -1, X, V, TP, RIDE, R, CNT, CC, HEAD,
+                                            NXT, fp, GF, GI)
+    if nonlin:
+        tp_, pp, pc, pk, nonlin = scan_pairs(i, t, 0, 0, 0, -1, tcr, X, V, TP, RIDE, R, CNT, CC,
+                                             HEAD, NXT, fp, GF, GI)
     PT[i] = tp_
     PP[i] = pp
     PC[i] = pc
@@ -475,8 +572,8 @@ def predict_cross(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF
     dtc, code = crossing_time(i, X, V, RIDE, CC, fp, GF, GI)
     tcr = t + dtc
     o = 1 if up else -1
-    tp_, pp, pc, pk2, nonlin = scan_pairs(i, t, o, o, o, k, tcr, X, V, TP, RIDE, R, CNT, CC, HEAD,
-                                          NXT, fp, GF, GI)
+    tp_, pp, pc, pk2, nonlin = scan_free(i, t, o, o, o, k, X, V, TP, RIDE, R, CNT, CC, HEAD,
+                                         NXT, fp, GF, GI)
     if nonlin:
         predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
                 EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
