@@ -7,7 +7,10 @@ made by ``python -m softdem.prepare`` (that is ``make_paper_bed()``): the scene
 G = 1e8 Pa as printed, e = 0.25, mu = 0.9; elastic frictionless floor; 80 x 80 mm periodic),
 ``pour(scene, seed=2014)`` with the default options (dt = 0.2 Rayleigh time).  Load it
 with ``softdem.State.load(softdem.PAPER_BED_SETTLED)``; its time is 0 and it carries the
-tangential contact history.
+tangential contact history (the file also holds ``seed``, ``settle_time`` [s simulated] and
+``settle_steps``).  Settled with dt = 0.2 t_R = 1.30e-5 s to a kinetic energy below
+(1/2) M (1e-3 sqrt(g d))^2: 1.24 s of simulated settling (95420 steps); bed 0.355 m deep,
+bulk volume fraction 0.586 (a loose frictional packing).
 """
 from __future__ import annotations
 
@@ -167,7 +170,9 @@ def make_paper_bed(path=PAPER_BED_SETTLED, seed=PAPER_SEED, verbose=True):
     """Pour the paper bed and write it to ``path`` (see the module docstring)."""
     scene = paper_scene()
     state = pour(scene, seed=seed, verbose=verbose)
-    state.save(path, seed=np.int64(seed))
+    info = pour.last_info
+    state.save(path, seed=np.int64(seed), settle_time=np.float64(info["time"]),
+               settle_steps=np.int64(info["steps"]))
     return state, pour.last_info
 
 

@@ -74,6 +74,9 @@ def test_checkpoint_resume_bit_identical(tmp_path):
     opts = softdem.Options(dissipation_edges=np.linspace(0, 0.05, 6))
     a = softdem.Simulation(sc, st0, opts)
     a.advance_to(0.05)
+    st_mid = a.state()
+    # the checkpoint carries live tangential history (pairs or floor contacts)
+    assert len(st_mid.pairs) > 0 or np.any(st_mid.floor_history != 0)
     a.save(tmp_path / "chk.npz")
     a.advance_to(0.1)
     b = softdem.Simulation.load(tmp_path / "chk.npz")
@@ -86,7 +89,7 @@ def test_checkpoint_resume_bit_identical(tmp_path):
     assert a.ledger == b.ledger
     sta, stb = a.state(), b.state()
     assert np.array_equal(sta.pairs, stb.pairs) and np.array_equal(sta.pair_history, stb.pair_history)
-    assert a.ledger.rebuilds > 0 and len(sta.pairs) > 0    # history and rebuilds were exercised
+    assert a.ledger.rebuilds > 0 and a.ledger.dissipated_pp_tangential != 0   # exercised
 
 
 def test_threads_do_not_change_arithmetic():
