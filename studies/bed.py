@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import dataclasses
 from functools import cached_property
-from pathlib import Path
 
 import numpy as np
 
@@ -151,8 +150,9 @@ class PaperBed:
     def settled_positions(self, seed=0) -> np.ndarray:
         """Positions (N, 3) [m] of the poured and settled bed (softdem ``pour``).
 
-        The paper's own bed is shipped (``softdem/data/paper_bed_settled.npz``); other beds
-        are poured and settled here (a minute or so for 1440 spheres).
+        The paper's own bed is shipped (``softdem.PAPER_BED_SETTLED``, poured with seed 2014:
+        bed 0.355 m deep, bulk volume fraction 0.586); other beds are poured and settled here
+        with ``softdem.pour`` (a minute or so for 1440 spheres).
         """
         return _settled_positions(self._particle_key(), seed)
 
@@ -162,10 +162,14 @@ class PaperBed:
 
     def initial_state(self, engine: str, seed=0):
         """The settled bed as ``engine``'s State at t = 0, at rest (floor at its mean level)."""
-        x = self.settled_positions(seed)
         if engine == "softdem":
             import softdem
+            if self._particle_key() == PaperBed()._particle_key() and seed == 0:
+                # the shipped settled bed, with its contact history (softdem/prepare.py)
+                return softdem.State.load(softdem.PAPER_BED_SETTLED)
+            x = self.settled_positions(seed)
             return softdem.State.from_arrays(self.softdem_scene(), x=x, v=np.zeros_like(x))
+        x = self.settled_positions(seed)
         if engine == "ed_bed":
             import ed_bed
             xs = separate_hard_spheres(x, self.radius, self.box,
@@ -181,11 +185,8 @@ def _settled_positions(key, seed):
     if (key, seed) in _SETTLED_CACHE:
         return _SETTLED_CACHE[(key, seed)].copy()
     import softdem
-    shipped = Path(softdem.__file__).parent / "data" / "paper_bed_settled.npz"
-    default = PaperBed()
-    if key == default._particle_key() and seed == 0 and shipped.exists():
-        with np.load(shipped, allow_pickle=False) as d:
-            x = np.array(d["x"])
+    if key == PaperBed()._particle_key() and seed == 0:
+        x = np.array(softdem.State.load(softdem.PAPER_BED_SETTLED).x)
     else:
         n, d_, rho, E, nu, G, e, mu, box, g = key
         bed = PaperBed(n=n, diameter=d_, density=rho, youngs_modulus=E, poisson_ratio=nu,

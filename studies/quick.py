@@ -58,7 +58,7 @@ def main(argv=None) -> int:
     p.add_argument("--transient", type=float, default=0.5, help="transient [s]")
     a = p.parse_args(argv)
     table, kin = quick(a.out, a.engine, a.amplitude, a.frequency, a.duration, a.transient)
-    with pd.option_context("display.max_rows", 200, "display.width", 160,
+    with pd.option_context("display.max_rows", 200, "display.width", 200, "display.max_columns", 20,
                            "display.float_format", "{:.4g}".format):
         print(table[["z", "n", "eta", "Ek", "T", "T_time", "T_local", "gamma", "Ek_se", "T_se"]])
     at = table.attrs
