@@ -197,7 +197,7 @@ def _settled_positions(key, seed):
     return x.copy()
 
 
-def separate_hard_spheres(x, radius, box, clearance=1e-9, max_sweeps=200, floor_z=0.0):
+def separate_hard_spheres(x, radius, box, clearance=1e-9, max_sweeps=1000, floor_z=0.0):
     """Move spheres apart until no pair overlaps (distance >= 2 R (1 + clearance)) [m].
 
     A settled soft-sphere bed has overlaps of order 1e-3 d; hard spheres allow none. Each sweep
@@ -209,6 +209,12 @@ def separate_hard_spheres(x, radius, box, clearance=1e-9, max_sweeps=200, floor_
     x = np.array(x, dtype=float)
     lx, ly, lz = box
     dmin = 2 * radius * (1 + clearance)
+    # a settled soft bed is compressed by its weight: stretch it in z by its largest overlap
+    # first (the floor-level layer stays put), then push the remaining pairs apart
+    worst = _largest_overlap(x, radius, box)
+    if worst > 0:
+        z0 = x[:, 2].min()
+        x[:, 2] = z0 + (x[:, 2] - z0) / (1 - 1.5 * worst)
     for _ in range(max_sweeps):
         x[:, 0] %= lx
         x[:, 1] %= ly
@@ -228,3 +234,19 @@ def separate_hard_spheres(x, radius, box, clearance=1e-9, max_sweeps=200, floor_
         np.add.at(x, j, -push)
     raise RuntimeError(f"separate_hard_spheres: overlaps remain after {max_sweeps} sweeps; "
                        "the input positions are too dense for hard spheres")
+
+
+def _largest_overlap(x, radius, box):
+    """Largest pair overlap relative to the diameter (x, y periodic); 0 when none."""
+    from scipy.spatial import cKDTree
+    lx, ly, lz = box
+    zs = x[:, 2] - x[:, 2].min()
+    tree = cKDTree(np.column_stack([x[:, 0] % lx, x[:, 1] % ly, zs]),
+                   boxsize=[lx, ly, 10 * lz + zs.max()])
+    pairs = tree.query_pairs(2 * radius, output_type="ndarray")
+    if pairs.size == 0:
+        return 0.0
+    dr = x[pairs[:, 0]] - x[pairs[:, 1]]
+    dr[:, 0] -= lx * np.round(dr[:, 0] / lx)
+    dr[:, 1] -= ly * np.round(dr[:, 1] / ly)
+    return float(np.max(1 - np.linalg.norm(dr, axis=1) / (2 * radius)))
