@@ -139,7 +139,8 @@ def _row(bed, engine, prof, kin):
     row["T_shape"] = classify(z, prof["T"], n)
     row["gamma_shape"] = classify(z, prof["gamma"], n) if prof["gamma"].notna().any() else "not booked"
     for name, k in kin.items():
-        row[f"kin_status[{name}]"] = str(k.attrs.get("status", "?"))
+        st = k.attrs.get("status", "?")
+        row[f"kin_status[{name}]"] = getattr(st, "name", str(st))
         if len(k) == 0 or "T" not in k:
             continue
         zk = k["z"].to_numpy(float) + bed.radius
@@ -266,7 +267,7 @@ def main(argv=None) -> int:
         executor = Client(a.scheduler).get_executor()
     table, agree = breakdown(cases, engines=tuple(a.engines.split(",")), duration=duration,
                              transient=transient, out=a.out, executor=executor,
-                             max_workers=a.workers)
+                             max_workers=a.workers, wall_limit=600.0 if a.quick else 3600.0)
     with pd.option_context("display.max_columns", 60, "display.width", 250,
                            "display.float_format", "{:.3g}".format):
         print(table)
