@@ -53,3 +53,21 @@ def njit(*args, **kwargs):
     if args and callable(args[0]) and len(args) == 1:
         return numba.njit(**opts)(args[0])
     return numba.njit(*args, **opts)
+
+
+from numba.core import cgutils  # noqa: E402
+from numba.extending import intrinsic  # noqa: E402
+
+
+@intrinsic
+def borrow(typingctx, a):
+    """The same array with a null meminfo: inside a kernel, passing it to another compiled
+    function then costs no atomic reference-count updates (NRT_incref/decref test for null).
+    Safe only while the caller holds the array alive: the event loop borrows its arguments,
+    which the Python caller owns for the whole call. Measured: the atomic increments were
+    about a third of the event loop's time."""
+    def codegen(context, builder, sig, args):
+        ary = context.make_array(sig.args[0])(context, builder, value=args[0])
+        ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
+        return ary._getvalue()
+    return a(a), codegen

@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import borrow, njit
 from .calendar import tree_build, tree_min
 from .engine import (C_TRACE, C_TRACE_LOST, C_CELL, C_EVENTS, C_FLOOR, C_LID, C_PP, C_RECHECK, C_RIDE, C_STALE, C_TAKEOFF,
                      C_TC, C_WIN, F_A, F_BETA, F_BW, F_EW, F_G, F_LP0, F_LP1, F_MU, F_MUW, F_OVTOL,
@@ -103,6 +103,44 @@ def _trace(kind, i, j, t, X, V, RIDE, TRF, TRI, CNTR):
 def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, HEAD, NXT, PRV,
                fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, LED, CNTR, DH, DE, WC, diag, TRF, TRI):
     """Process events up to t_end [s]; returns a ``Status`` code (0: reached t_end)."""
+    # borrowed views: no reference counting in the calls below (see _jit.borrow)
+    clock = borrow(clock)
+    X = borrow(X)
+    V = borrow(V)
+    W = borrow(W)
+    TP = borrow(TP)
+    TL = borrow(TL)
+    RIDE = borrow(RIDE)
+    R = borrow(R)
+    M = borrow(M)
+    INER = borrow(INER)
+    CNT = borrow(CNT)
+    CC = borrow(CC)
+    CELL = borrow(CELL)
+    HEAD = borrow(HEAD)
+    NXT = borrow(NXT)
+    PRV = borrow(PRV)
+    fp = borrow(fp)
+    ip = borrow(ip)
+    GF = borrow(GF)
+    GI = borrow(GI)
+    EVT = borrow(EVT)
+    EVK = borrow(EVK)
+    EVP = borrow(EVP)
+    EVC = borrow(EVC)
+    TREE = borrow(TREE)
+    PT = borrow(PT)
+    PP = borrow(PP)
+    PC = borrow(PC)
+    PK = borrow(PK)
+    LED = borrow(LED)
+    CNTR = borrow(CNTR)
+    DH = borrow(DH)
+    DE = borrow(DE)
+    WC = borrow(WC)
+    diag = borrow(diag)
+    TRF = borrow(TRF)
+    TRI = borrow(TRI)
     n = ip[I_N]
     p = ip[I_P]
     g = fp[F_G]
