@@ -15,6 +15,7 @@ import numba
 import numpy as np
 
 from . import _kernel as K
+from ._energy import energies as _energies_kernel
 from .contact import pair_constants
 from .errors import (EnergyGrowthError, NeighbourOverflowError, NonFiniteError,
                      OverlapError)
@@ -335,7 +336,7 @@ class Simulation:
     # ------------------------------------------------------------------ reading
     def _energies(self):
         e = np.zeros(5)
-        K.energies(self.pa, self.pc, self.ph, self.start, self.nbr, self.hist, self.esrr,
+        _energies_kernel(self.pa, self.pc, self.ph, self.start, self.nbr, self.hist, self.esrr,
                    self.box, self.periodic, self.prm, self.iprm, self.t, e)
         return e
 
