@@ -85,6 +85,8 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
     clamp = iprm[I_CLAMP] != 0
     nbin = iprm[I_NBIN]
     ob = prm[P_OB]
+    gdt = prm[P_DT]
+    hdt = 0.5 * gdt
     e2, g8, cn, ct, mu = prm[P_PP], prm[P_PP + 1], prm[P_PP + 2], prm[P_PP + 3], prm[P_PP + 4]
     qpp = 0.0
     for a in range(lo, hi):
@@ -143,6 +145,7 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
                     hist[k, 1] = 0.0
                     hist[k, 2] = 0.0
                     hist[k, 3] = 0.0
+                    hist[k, 4] = 0.0
                 continue
             d = math.sqrt(d2)
             inv = 1.0 / d
@@ -168,10 +171,26 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
                 vhx -= sy * nz - sz * ny
                 vhy -= sz * nx - sx * nz
                 vhz -= sx * ny - sy * nx
-            (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz) = hertz_mindlin(
+            ux = 0.0
+            uy = 0.0
+            uz = 0.0
+            if rot:
+                # predicted full-step contact velocity v_h + (dt/2) a_k (ledger term G)
+                ia, ib_ = pc[a, IM_], pc[b, IM_]
+                ux = vhx + hdt * (pa[a, F] * ia - pa[b, F] * ib_)
+                uy = vhy + hdt * (pa[a, F + 1] * ia - pa[b, F + 1] * ib_)
+                uz = vhz + hdt * (pa[a, F + 2] * ia - pa[b, F + 2] * ib_)
+                ia, ib_ = hdt * ra * pc[a, II_], hdt * rb * pc[b, II_]
+                sx = ia * pa[a, T] + ib_ * pa[b, T]
+                sy = ia * pa[a, T + 1] + ib_ * pa[b, T + 1]
+                sz = ia * pa[a, T + 2] + ib_ * pa[b, T + 2]
+                ux -= sy * nz - sz * ny
+                uy -= sz * nx - sx * nz
+                uz -= sx * ny - sy * nx
+            (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gn) = hertz_mindlin(
                 alpha, nx, ny, nz, vhx, vhy, vhz, vhx, vhy, vhz,
                 hist[k, 0], hist[k, 1], hist[k, 2], hist[k, 3],
-                esrr[k], esmm[k], e2, g8, cn, ct, mu, clamp, dtinc)
+                esrr[k], esmm[k], e2, g8, cn, ct, mu, clamp, dtinc, ux, uy, uz, hist[k, 4], gdt)
             fx = fn * nx + ftx
             fy = fn * ny + fty
             fz = fn * nz + ftz
@@ -208,6 +227,7 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
                 hist[k, 1] = h1
                 hist[k, 2] = h2
                 hist[k, 3] = st
+                hist[k, 4] = gn
                 # torque on both: -R (n x F_t)
                 cx = ny * ftz - nz * fty
                 cy = nz * ftx - nx * ftz
@@ -297,6 +317,7 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
                             dh[c, ib] += qq
                     for q in range(4):
                         ph[a, o + q] = 0.0
+                    ph[a, 8 + side] = 0.0
                 continue
             if alpha > ob * ra:
                 if diag[c, 0] == 0.0 or alpha / ra > diag[c, 3]:
@@ -311,10 +332,16 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
             if rot:
                 vhx -= sg * ra * pa[a, W + 1]
                 vhy += sg * ra * pa[a, W]
-            (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz) = hertz_mindlin(
+            ux = 0.0
+            uy = 0.0
+            if rot:
+                ux = vhx + hdt * (pa[a, F] * pc[a, IM_] - sg * ra * pc[a, II_] * pa[a, T + 1])
+                uy = vhy + hdt * (pa[a, F + 1] * pc[a, IM_] + sg * ra * pc[a, II_] * pa[a, T])
+            (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gn) = hertz_mindlin(
                 alpha, 0.0, 0.0, sg, vhx, vhy, vhz, vhx, vhy, vhz,
                 ph[a, o], ph[a, o + 1], ph[a, o + 2], ph[a, o + 3],
-                math.sqrt(ra), math.sqrt(pc[a, M_]), e2, g8, cn, ct, mu, clamp, dtinc)
+                math.sqrt(ra), math.sqrt(pc[a, M_]), e2, g8, cn, ct, mu, clamp, dtinc,
+                ux, uy, 0.0, ph[a, 8 + side], gdt)
             fz = sg * fn + ftz
             pfb[a, side] += sg * (fn - fel)
             pfb[a, 2] += bx
@@ -334,6 +361,7 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
                 ph[a, o + 1] = h1
                 ph[a, o + 2] = h2
                 ph[a, o + 3] = st
+                ph[a, 8 + side] = gn
                 # torque -R (n x F_t), n = (0, 0, sg)
                 fbc[a, 3] += ra * sg * fty
                 fbc[a, 4] -= ra * sg * ftx

@@ -62,7 +62,12 @@ change of the spring energy (1/2) S_t |delta_t|^2 (so that the sliding loss is t
 tangential force extracts minus what the spring keeps), and minus the energy the spring gains
 because S_t changes with alpha at fixed delta_t (the no-slip model is not conservative; this
 part, the integral of (1/2) dS_t/dt |delta_t|^2, taken by the trapezoid rule per step so
-that the ledger stays second order, is booked as negative tangential dissipation).
+that the ledger stays second order, is booked as negative tangential dissipation).  In a
+sticking step Verlet's error on the spring energy is G_{k+1} - G_k with
+G = (dt/2) S_t delta_t . v_t (it telescopes to the contact's ends, where G = 0); a sliding
+step, whose books close exactly, is given the same term, or every stick-slip transition
+would leave an O(dt) boundary term and the ledger residual would fall only at first order.
+G is stored with the history (``hist[:, 4]``).
 The normal elastic energy is (2/5) (4/3) E* sqrt(R*) alpha^{5/2}.
 """
 from __future__ import annotations
@@ -77,6 +82,7 @@ __all__ = ["pair_constants", "beta", "hertz_contact_time", "hertz_max_overlap",
            "static_overlap", "model_restitution", "compressive_impulse_ratio"]
 
 SQRT56x2 = 2.0 * math.sqrt(5.0 / 6.0)
+GSIGN = 1.0
 
 
 def beta(e):
@@ -111,7 +117,7 @@ def pair_constants(mi, mj, restitution, friction, damping="standard"):
 
 @njit
 def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, sprev,
-                  srr, smm, e2, g8, cn, ct, mu, clamp, dt):
+                  srr, smm, e2, g8, cn, ct, mu, clamp, dt, ux, uy, uz, gprev, gdt):
     """One contact, one step.
 
     alpha [m] overlap (> 0); n unit normal (from j to i); vh, vp the contact point's
@@ -142,7 +148,7 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
         fn = 0.0
     p_n = -(fn - fel) * vn
     if mu <= 0.0:
-        return fn, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fel, p_n, 0.0, 0.0, 0.0, 0.0, 0.0
+        return fn, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, fel, p_n, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     st = g8 * sra
     # rotate the stored displacement into the current tangent plane, keeping its length
     dd_old = h0 * h0 + h1 * h1 + h2 * h2
@@ -215,9 +221,15 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
     # step is what the spring keeps of the work the tangential force extracted
     dn2 = h0 * h0 + h1 * h1 + h2 * h2
     q_t -= 0.25 * (st - sprev) * (dd + dn2)
+    # G = (dt/2) S_t delta . v_{k+1} (u: the predicted full-step velocity): in a sticking
+    # step Verlet's error on the spring energy is G_{k+1} - G_k (it telescopes); a sliding
+    # step, whose books close exactly, is given the same term, so that the telescoping
+    # survives stick-slip transitions and the ledger stays second order
+    gnew = 0.5 * gdt * st * (h0 * ux + h1 * uy + h2 * uz)
     if ft2 > fmax * fmax:
         q_t -= 0.25 * (st + sprev) * (dn2 - dd)
-    return fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz
+        q_t -= GSIGN * (gnew - gprev)
+    return fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gnew
 
 
 # ---------------------------------------------------------------- reference formulas

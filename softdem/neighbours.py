@@ -32,8 +32,8 @@ X, V, W, F, T = 0, 3, 6, 9, 12
 NPA = 15            # pa: x, v, w, f, torque
 R_, M_, IM_, II_ = 0, 1, 2, 3
 NPC = 4             # pc: radius, mass, 1/m, 1/I
-NPH = 8             # ph: floor delta(3), floor S_t, lid delta(3), lid S_t
-NH = 4              # per entry history: delta(3), S_t
+NPH = 10            # ph: floor delta(3), floor S_t, lid delta(3), lid S_t, floor G, lid G
+NH = 5              # per entry history: delta(3), S_t, G (ledger term, see contact.py)
 
 
 def grid_shape(box, periodic, cell):
@@ -180,7 +180,7 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
         return cnt
     # 4. carry history
     for k in range(cnt):
-        for q in range(4):
+        for q in range(NH):
             n_hist[k, q] = 0.0
     for i in range(n):
         for k in range(start[i], start[i + 1]):
@@ -198,6 +198,7 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
                     n_hist[u, 1] = sgn * hist[k, 1]
                     n_hist[u, 2] = sgn * hist[k, 2]
                     n_hist[u, 3] = hist[k, 3]
+                    n_hist[u, 4] = hist[k, 4]
                     break
     # 5. permute particle arrays
     for arr in (pa, pc, ph):
@@ -221,7 +222,7 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
         start[a] = n_start[a]
     for k in range(cnt):
         nbr[k] = n_nbr[k]
-        for q in range(4):
+        for q in range(NH):
             hist[k, q] = n_hist[k, q]
     for a in range(n):
         ra, ma = pc[a, R_], pc[a, M_]

@@ -20,7 +20,7 @@ from .contact import pair_constants
 from .errors import (EnergyGrowthError, NeighbourOverflowError, NonFiniteError,
                      OverlapError)
 from .ledger import Ledger, Sample
-from .neighbours import NPA, NPC, NPH, grid_shape, rebuild
+from .neighbours import NH, NPA, NPC, NPH, grid_shape, rebuild
 from .options import Options
 from .scene import Scene
 from .state import State, _atomic_savez
@@ -109,8 +109,8 @@ class Simulation:
                               self.dmax, self.box, self.periodic, self.prm, self.iprm,
                               self.edges, self.t_origin, self.plast, self.out)
         self._raise_status(st)
-        self.hist[...] = hist0
-        self.ph[...] = ph0
+        self.hist[:, :4] = hist0[:, :4]
+        self.ph[:, :8] = ph0[:, :8]
         self.pfirst = self.plast.copy()
         self.dh[:] = 0.0
         self.dmax[:] = 0.0
@@ -197,11 +197,11 @@ class Simulation:
 
     def _alloc_list(self, cap):
         self.nbr = np.zeros(cap, np.int64)
-        self.hist = np.zeros((cap, 4))
+        self.hist = np.zeros((cap, NH))
         self.esrr = np.zeros(cap)
         self.esmm = np.zeros(cap)
         self.n_nbr = np.zeros(cap, np.int64)
-        self.n_hist = np.zeros((cap, 4))
+        self.n_hist = np.zeros((cap, NH))
 
     def _grow_list(self, need):
         cap = int(need * 1.25) + 64
@@ -415,7 +415,7 @@ class Simulation:
         ids = self.ids
         for a in range(self.n):
             for k in range(self.start[a], self.start[a + 1]):
-                h = self.hist[k]
+                h = self.hist[k, :4]
                 if h[3] != 0.0 or np.any(h[:3] != 0.0):
                     i, j = int(ids[a]), int(ids[self.nbr[k]])
                     if i < j:

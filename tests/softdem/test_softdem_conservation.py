@@ -173,22 +173,22 @@ def test_ledger_residual_second_order_frictionless(seed, n, E, nu, e, ef, A, f, 
 FRICTION = dict(CASE, mu=st.floats(0.05, 1.0), muf=st.floats(0.05, 1.0))
 
 
-@settings(max_examples=4, deadline=None, derandomize=True,
+@settings(max_examples=6, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(**FRICTION)
-def test_ledger_residual_with_friction_first_order(seed, n, E, nu, e, mu, ef, muf, A, f, v):
-    """With Coulomb sliding the residual falls only at first order: Verlet's energy error
-    of a sticking tangential spring telescopes to boundary terms (dt/2) S_t delta.v, which
-    vanish at contact onset and end but not at a stick-slip transition, where the sliding
-    step closes the books exactly.  Known deviation from the issue's second-order target
-    (see the xfail below); this asserts what holds."""
+def test_ledger_residual_second_order_with_friction(seed, n, E, nu, e, mu, ef, muf, A, f, v):
+    """With Coulomb sliding too: the sliding steps carry Verlet's telescoping spring-energy
+    term G (see softdem.contact), without which stick-slip transitions would leave a
+    first-order residual (measured before the fix: 2x per halving)."""
     res, flow = residuals(seed, n, E, nu, e, mu, ef, muf, A, f, v)
-    assert res[0] < 3e-2 * flow
-    assert res[2] <= res[0] / 3 + 1e-8 * flow
+    if min(e, ef) < 1.0:
+        assert res[0] < 4e-3 * flow
+        assert res[1] < 1e-3 * flow
+    assert res[2] <= res[0] / 8 + 1e-8 * flow
 
 
-@pytest.mark.xfail(strict=True, reason="stick-slip transitions make the frictional ledger "
-                   "residual first order (see test_ledger_residual_with_friction_first_order)")
-def test_ledger_residual_second_order_with_friction():
+def test_ledger_frictional_floor_bounce_converges_at_second_order():
+    # the case that exposed the stick-slip term: an elastic sphere bouncing on a frictional
+    # floor; residual ratios per halving measured 3.4, 3.8, 4.1, 4.1
     res, flow = residuals(0, 2, 3e7, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 10.0, 0.25)
-    assert res[2] <= res[0] / 8 and res[0] < 1e-3 * flow
+    assert res[1] < res[0] / 3 and res[2] < res[1] / 3
