@@ -263,7 +263,9 @@ class Options:
     duration (Scene.default_tc); 0 disables. dissipation_edges: increasing z bin edges [m] (from the floor's mean
     position) for dissipation by the height of the contact point, or None.
     storm_bound: events per sphere per simulated second above which the run stops with
-    ``EventStorm``. storm_window: events between two watchdog checks (None = 20 N + 2000).
+    ``EventStorm`` once it has lasted storm_time [s] of simulated time (a shorter burst passes)
+    or 50 watchdog windows of events (time at a standstill). storm_window: events between two
+    watchdog checks (None = 20 N + 2000).
     sticking_threshold [m/s]: a floor impact whose rebound speed in the floor's frame is
     below it, while the floor pushes (s'' >= -g), puts the sphere in the riding state;
     None = max(1e-4 sqrt(g d), g tc): a rebound whose flight would last less than 2 tc (the
@@ -279,6 +281,7 @@ class Options:
     dissipation_edges: Optional[Sequence[float]] = None
     storm_bound: float = 2.0e5
     storm_window: Optional[int] = None
+    storm_time: float = 1e-3
     sticking_threshold: Optional[float] = None
     check_overlap: bool = False
     overlap_tolerance: float = 1e-9
@@ -297,6 +300,8 @@ class Options:
             object.__setattr__(self, "dissipation_edges", e)
         if not (self.storm_bound > 0):
             raise _bad("Options.storm_bound", self.storm_bound, "> 0 [events / sphere / s]")
+        if not (math.isfinite(self.storm_time) and self.storm_time >= 0):
+            raise _bad("Options.storm_time", self.storm_time, ">= 0 [s]")
         if self.storm_window is not None and not (int(self.storm_window) >= 10):
             raise _bad("Options.storm_window", self.storm_window, ">= 10 events or None")
         if self.sticking_threshold is not None and not (

@@ -1,9 +1,10 @@
 """The event loop: one compiled kernel over plain arrays.
 
-Delayed states (DynamO's choice, measured as the right one here): sphere i stores its position
-and velocity at its own time ``TP[i]`` and is brought to the present only when it takes part in
-an event. An event then costs O(neighbours + log N) instead of the O(N) of synchronising every
-sphere; a probe (``Simulation.sample``) computes present positions on the side and writes
+Delayed states (DynamO's choice): sphere i stores its position and velocity at its own time
+``TP[i]`` and is brought to the present only when it takes part in an event. An event then costs
+O(neighbours + log N): about 1 us measured here at N = 1000 (the whole event), where
+synchronising every sphere at every event would add N updates (about 3 us at N = 1000, 30 us at
+10000). A probe (``Simulation.sample``) computes present positions on the side and writes
 nothing, so sampling cannot change the trajectory, and ``advance_to(t)`` simply stops before the
 first event after t (sample and checkpoint times are virtual events that touch no sphere).
 
@@ -19,8 +20,21 @@ open axes reach to infinity. On periodic axes a partner in a neighbouring cell a
 is taken at its image (shift of one box length), so a box of 1 or 2 cells still finds every
 image; at execution the minimum image is used (unique since periodic lengths > 2 d_max).
 
+Resting contact. The TC rule (a collision within t_c of a sphere's previous one is elastic)
+applies to pair, floor and lid collisions. A floor impact whose rebound in the floor frame is
+below the sticking threshold while the floor pushes (s'' >= -g) makes the sphere ride (this
+overrides the TC rule: an elastic rebound at a vanishing speed would chatter without end); it
+takes off exactly where s'' = -g. A free sphere that hits a riding one from above (n_z > 0) meets
+a sphere held by the floor: the floor keeps the riding sphere's vertical velocity, and the
+collision acts with the effective mass 1/m = 1/m_free + (1 - n_z^2)/m_riding
+(``rules.collide_held``, normal impulse only), the floor's impulse booked as floor work.
+Known limit: spheres pressed against riding ones by others can still chatter towards an
+accumulation point; the event-storm watchdog then stops the run with ``EventStorm``.
+
 The kernel returns an integer status (``Status``) and fills ``diag``; ``Simulation`` raises the
-named exception. Nothing is allocated in the loop.
+named exception. Nothing is allocated in the loop; the loop's arrays are borrowed
+(``_jit.borrow``) so that passing them between compiled functions costs no atomic reference
+counting (it was a third of the time).
 """
 from __future__ import annotations
 
@@ -55,8 +69,8 @@ class Status(IntEnum):
 
 # fp: float parameters
 F_G, F_A, F_W, F_PHI, F_EW, F_MUW, F_BW, F_TC, F_VSTICK, F_MU, F_BETA, F_LP0, F_LP1, \
-    F_STORM, F_OVTOL = range(15)
-NF = 15
+    F_STORM, F_OVTOL, F_STIME = range(16)
+NF = 16
 # ip: integer parameters
 I_N, I_FLOOR, I_LID, I_LAW, I_ROUGH, I_CHECK, I_NBINS, I_WINDOW, I_P = range(9)
 NI = 9

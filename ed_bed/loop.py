@@ -11,8 +11,11 @@ spheres involved are re-predicted. The loop stops before the first event later t
 - NONFINITE: diag = [t, i]
 
 Event-storm watchdog: every ``ip[I_WINDOW]`` events the rate (events per sphere per simulated
-second over the window) is compared with ``fp[F_STORM]``; a window of events at one instant
-(inelastic collapse without the TC rule) has an infinite rate, so the loop cannot hang.
+second since the window opened) is compared with ``fp[F_STORM]``. Below it, a new window opens.
+Above it, the window is extended, and the run stops once the window spans ``fp[F_STIME]`` of
+simulated time (a sustained storm) or 50 windows of events (time at a standstill: inelastic
+collapse without the TC rule has an infinite rate), so a short burst (a packed bed released
+at rest) passes and the loop can never hang.
 """
 from __future__ import annotations
 
@@ -24,7 +27,7 @@ from ._jit import borrow, njit
 from .calendar import tree_build, tree_min
 from .engine import (C_TRACE, C_TRACE_LOST, C_CELL, C_EVENTS, C_FLOOR, C_LID, C_PP, C_RECHECK, C_RIDE, C_STALE, C_TAKEOFF,
                      C_TC, C_WIN, F_A, F_BETA, F_BW, F_EW, F_G, F_LP0, F_LP1, F_MU, F_MUW, F_OVTOL,
-                     F_PHI, F_STORM, F_TC, F_VSTICK, F_W, I_CHECK, I_LAW, I_N, I_NBINS, I_P,
+                     F_PHI, F_STIME, F_STORM, F_TC, F_VSTICK, F_W, I_CHECK, I_LAW, I_N, I_NBINS, I_P,
                      I_ROUGH, I_WINDOW, K_CELL, K_FLOOR, K_LID, K_PAIR, K_RECHECK, K_TAKEOFF,
                      L_FLOOR, L_LID, L_PFN, L_PFT, L_PPN, L_PPT, L_VIR, _book_height, _overlap_check,
                      advance, cell_coord, link, pos_at, predict, predict_cross, unlink)
@@ -166,17 +169,21 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
         CNTR[C_EVENTS] += 1
         CNTR[C_WIN] += 1
         WC[i] += 1
-        if CNTR[C_WIN] >= window:
+        if CNTR[C_WIN] % window == 0:
             dtw = t - clock[1]
             rate = CNTR[C_WIN] / (n * dtw) if dtw > 0.0 else np.inf
-            if rate > bound:
+            if rate <= bound:
+                CNTR[C_WIN] = 0
+                clock[1] = t
+                WC[:] = 0
+            elif dtw >= fp[F_STIME] or CNTR[C_WIN] >= 50 * window:
+                # above the bound for storm_time of simulated time, or for 50 windows of events
+                # at a standstill (an accumulation point): stop
                 diag[0] = t
                 diag[3] = rate
                 _storm_diag(t, dtw, X, V, TP, RIDE, R, WC, fp, n, bound, diag)
                 return 1
-            CNTR[C_WIN] = 0
-            clock[1] = t
-            WC[:] = 0
+            # else: a burst; keep counting over a longer window
         if kind == K_PAIR:
             j = EVP[i]
             if CNT[j] != EVC[i]:

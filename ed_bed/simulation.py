@@ -229,6 +229,7 @@ class Simulation:
         fp[E.F_LP0] = lp0
         fp[E.F_LP1] = lp1
         fp[E.F_STORM] = options.storm_bound
+        fp[E.F_STIME] = options.storm_time
         fp[E.F_OVTOL] = options.overlap_tolerance
         p = tree_size(n)
         edges = options.dissipation_edges
@@ -319,7 +320,7 @@ class Simulation:
         if st == E.Status.STORM:
             raise EventStorm(
                 f"event storm at t = {d[0]:.9g} s: {d[3]:.3g} events per sphere per simulated "
-                f"second over the last {int(self._a['ip'][E.I_WINDOW])} events, above "
+                f"second over the last {int(self._a['CNTR'][E.C_WIN])} events, above "
                 f"Options.storm_bound = {fp[E.F_STORM]:.3g}; {int(d[2])} of {self.scene.n} spheres "
                 f"involved, at heights z = {d[4]:.4g} .. {d[5]:.4g} m (mean {d[1]:.4g} m); busiest "
                 f"sphere {int(d[6])} ({int(d[7])} events in the window). Likely inelastic collapse "
