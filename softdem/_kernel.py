@@ -385,32 +385,36 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
 
 
 @njit
-def _kick_drift(c, pa, pc, pv, pbounds, dt, rot):
+def _kick_drift(c, pa, pc, xref, pbounds, dt, rot, dmax):
     hdt = 0.5 * dt
+    dm = 0.0
     for a in range(pbounds[c], pbounds[c + 1]):
         im = pc[a, IM_]
+        d2 = 0.0
         for q in range(3):
-            f = pa[a, F + q]
-            h = hdt * f * im
+            h = hdt * pa[a, F + q] * im
             vh = pa[a, V + q] + h
             pa[a, V + q] = vh
             pa[a, X + q] += dt * vh
+            e = pa[a, X + q] - xref[a, q]
+            d2 += e * e
+        if d2 > dm:
+            dm = d2
         if rot:
             ii = pc[a, II_]
             for q in range(3):
-                f = pa[a, T + q]
-                h = hdt * f * ii
-                wh = pa[a, W + q] + h
-                pa[a, W + q] = wh
+                pa[a, W + q] += hdt * pa[a, T + q] * ii
+    dmax[c] = dm
 
 
 @njit
 def _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, kick, dmax,
-                 bad, acc2):
+                 bad, acc2, drift):
     """Sum the chunk buffers (fixed order), add gravity, second half kick; book the exact
     work of the dissipative forces, dt F . v_{k+1} (acc2[c]: pp normal, pp tangential,
-    pf normal, pf tangential); the largest squared displacement the next drift would give
-    into dmax[c]; a non-finite particle index into bad[c]."""
+    pf normal, pf tangential); a non-finite particle index into bad[c].  With ``drift``
+    also the next step's first half kick and drift (fused, one parallel region less per
+    step) and the largest squared displacement since the last rebuild into dmax[c]."""
     hdt = 0.5 * dt
     nch = fb.shape[0]
     dm = 0.0
@@ -440,14 +444,10 @@ def _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, kick
             v = pa[a, V + q]
             if not (abs(v) < np.inf):
                 bad[c] = a
-            e = pa[a, X + q] + dt * (v + h) - xref[a, q]
-            d2 += e * e
             sd = fb[0, a, 6 + q]
             for u in range(1, cown + 1):
                 sd += fb[u, a, 6 + q]
             eppn += sd * v
-        if d2 > dm:
-            dm = d2
         vz = pa[a, V + 2]
         epfn += pfb[a, 0] * (vz - vf) + pfb[a, 1] * vz
         if rot:
@@ -470,6 +470,20 @@ def _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, kick
                 eppt += sb * pa[a, V + q] + st * w
             epft += (pfb[a, 2] * pa[a, V] + pfb[a, 3] * pa[a, V + 1]
                      + pfb[a, 4] * pa[a, W] + pfb[a, 5] * pa[a, W + 1])
+        if drift:
+            for q in range(3):
+                h = hdt * pa[a, F + q] * im
+                vh = pa[a, V + q] + h
+                pa[a, V + q] = vh
+                pa[a, X + q] += dt * vh
+                e = pa[a, X + q] - xref[a, q]
+                d2 += e * e
+            if d2 > dm:
+                dm = d2
+            if rot:
+                ii = pc[a, II_]
+                for q in range(3):
+                    pa[a, W + q] += hdt * pa[a, T + q] * ii
     dmax[c] = dm
     acc2[c, 0] = eppn
     acc2[c, 1] = eppt
@@ -537,6 +551,9 @@ def _need_rebuild(dmax, skin):
 
 # The two drivers below are identical but for range / prange (numba compiles a prange
 # as a range when parallel=False, but one dispatcher cannot cache both variants).
+# counters = [steps, rebuilds, mid-step flag]: the flag is 1 when the positions have been
+# drifted for step counters[0] but its forces are pending (a rebuild that needed more
+# capacity returns there, and the next call resumes at the rebuild).
 
 @njit
 def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, esmm,
@@ -547,37 +564,47 @@ def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, es
     g = prm[P_G]
     rot = iprm[I_ROT] != 0
     nch = fb.shape[0]
-    for s in range(nsteps):
+    done = 0
+    if counters[2] == 0:
+        for c in range(nch):
+            _kick_drift(c, pa, pc, xref, pbounds, dt, rot, dmax)
+        counters[0] += 1
+        counters[2] = 1
+    while True:
         if _need_rebuild(dmax, prm[P_SKIN]):
             need = rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, prm[P_SKIN],
                            start, nbr, hist, esrr, esmm, n_start, n_nbr, n_hist, perm,
                            inv, cell, cstart, tmp, bounds)
             if need > 0:
-                out[0] = s
+                out[0] = done
                 out[2] = need
                 return OVERFLOW
             counters[1] += 1
             for c in range(nch):
                 dmax[c] = 0.0
-        for c in range(nch):
-            _kick_drift(c, pa, pc, pv, pbounds, dt, rot)
-        counters[0] += 1
         t = prm[P_T0] + counters[0] * dt
         zf, vf = _floor_at(prm, iprm, t)
         zfh, vfh = _floor_at(prm, iprm, t - 0.5 * dt)
         for c in range(nch):
             _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb,
                           acc, dh, diag, box, periodic, prm, iprm, zf, vf, vfh, dt, edges)
+        done += 1
+        more = done < nsteps
         for c in range(nch):
             _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, True,
-                         dmax, bad, acc2)
+                         dmax, bad, acc2, more)
         _book(acc, acc2, led, plast, dt)
+        if more:
+            counters[0] += 1
+        else:
+            counters[2] = 0
         st = _check_diag(diag, bad, out)
         if st != OK:
-            out[0] = s + 1
+            out[0] = done
             return st
-    out[0] = nsteps
-    return OK
+        if not more:
+            out[0] = done
+            return OK
 
 
 @njit_parallel
@@ -589,37 +616,47 @@ def advance_parallel(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, 
     g = prm[P_G]
     rot = iprm[I_ROT] != 0
     nch = fb.shape[0]
-    for s in range(nsteps):
+    done = 0
+    if counters[2] == 0:
+        for c in prange(nch):
+            _kick_drift(c, pa, pc, xref, pbounds, dt, rot, dmax)
+        counters[0] += 1
+        counters[2] = 1
+    while True:
         if _need_rebuild(dmax, prm[P_SKIN]):
             need = rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, prm[P_SKIN],
                            start, nbr, hist, esrr, esmm, n_start, n_nbr, n_hist, perm,
                            inv, cell, cstart, tmp, bounds)
             if need > 0:
-                out[0] = s
+                out[0] = done
                 out[2] = need
                 return OVERFLOW
             counters[1] += 1
             for c in range(nch):
                 dmax[c] = 0.0
-        for c in prange(nch):
-            _kick_drift(c, pa, pc, pv, pbounds, dt, rot)
-        counters[0] += 1
         t = prm[P_T0] + counters[0] * dt
         zf, vf = _floor_at(prm, iprm, t)
         zfh, vfh = _floor_at(prm, iprm, t - 0.5 * dt)
         for c in prange(nch):
             _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb,
                           acc, dh, diag, box, periodic, prm, iprm, zf, vf, vfh, dt, edges)
+        done += 1
+        more = done < nsteps
         for c in prange(nch):
             _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, True,
-                         dmax, bad, acc2)
+                         dmax, bad, acc2, more)
         _book(acc, acc2, led, plast, dt)
+        if more:
+            counters[0] += 1
+        else:
+            counters[2] = 0
         st = _check_diag(diag, bad, out)
         if st != OK:
-            out[0] = s + 1
+            out[0] = done
             return st
-    out[0] = nsteps
-    return OK
+        if not more:
+            out[0] = done
+            return OK
 
 
 @njit
@@ -634,6 +671,6 @@ def initial_forces(pa, pc, pv, ph, xref, start, nbr, hist, esrr, esmm, bounds, p
                       dh, diag, box, periodic, prm, iprm, zf, vf, vf, 0.0, edges)
     for c in range(nch):
         _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, prm[P_DT], prm[P_G], vf,
-                     iprm[I_ROT] != 0, False, dmax, bad, acc2)
+                     iprm[I_ROT] != 0, False, dmax, bad, acc2, False)
     _collect(acc, acc2, plast)
     return _check_diag(diag, bad, out)

@@ -189,7 +189,7 @@ class Simulation:
         self.dmax = np.zeros(nch)
         self.pv = np.zeros((n, 6))
         self.xref = np.zeros((n, 3))
-        self.counters = np.zeros(2, np.int64)
+        self.counters = np.zeros(3, np.int64)
         self.led = np.zeros(K.NPOW)
         self.plast = np.zeros(K.NACC)
         self.pfirst = np.zeros(K.NACC)
