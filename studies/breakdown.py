@@ -42,6 +42,12 @@ __all__ = ["breakdown", "classify", "l2_error", "grid_cases", "kinetic_profiles"
 
 ENGINES = ("softdem", "ed_bed")
 
+#: engine options of every sweep case. The paper's soft spheres (E = 1e8 Pa) overlap by
+#: (15 m* v^2 / (16 E* sqrt(R*)))^(2/5) = 3.3% of R at 2 m/s and 4.4% at 3 m/s impact speed,
+#: so softdem's default watchdog bound of 5% of R stops strongly driven cases (Gamma > 10 at
+#: 20 Hz) that are physically sound; sweeps allow 25% of R (still far from a numerical blow-up).
+SWEEP_OPTIONS = {"softdem": {"overlap_bound": 0.25}}
+
 
 def grid_cases(n_gamma=6, freqs=(10.0, 20.0, 30.0, 50.0, 70.0, 100.0), gamma_range=(0.3, 80.0),
                g=9.81):
@@ -185,7 +191,8 @@ def breakdown(cases, engines=ENGINES, duration=2.0, transient=1.0, out="studies_
     for A, f in cases:
         bed = PaperBed(amplitude=A, frequency=f)
         for engine in engines:
-            configs.append(profile_config(bed, engine, duration, transient, wall_limit=wall_limit))
+            configs.append(profile_config(bed, engine, duration, transient, wall_limit=wall_limit,
+                                          **SWEEP_OPTIONS.get(engine, {})))
             keys.append((A, f, engine))
     tables = sweep(profile_case, configs, cache, executor=executor, max_workers=max_workers,
                    progress=progress, description="breakdown")

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from .bed import PaperBed
-from .breakdown import bed_mask, classify, closure_sets, kinetic_profiles, l2_error
+from .breakdown import SWEEP_OPTIONS, bed_mask, classify, closure_sets, kinetic_profiles, l2_error
 from .cache import CaseCache, sweep, versions
 from .figures import plt, save_figure
 from .measurement import profile_case, profile_config
@@ -81,7 +81,8 @@ def paper(engines=("softdem", "ed_bed"), duration=6.0, transient=1.0, out="studi
     cache = CaseCache(out / "cases")
     cases = _cases()
     configs = [profile_config(PaperBed(amplitude=A, frequency=f), e, duration, transient,
-                              wall_limit=wall_limit) for A, f in cases for e in engines]
+                              wall_limit=wall_limit, **SWEEP_OPTIONS.get(e, {}))
+               for A, f in cases for e in engines]
     tables = sweep(profile_case, configs, cache, executor=executor, max_workers=max_workers,
                    progress=progress, description="paper figures")
     prof = {(c["bed"]["amplitude"], c["bed"]["frequency"], c["engine"]): t
