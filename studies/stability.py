@@ -3,7 +3,8 @@ exception and its diagnosis, within a wall-time bound; nothing NaN, nothing hang
 
 The matrix varies one parameter at a time from a base scene (N = 100 spheres of the paper's
 material in a 40 x 40 mm periodic column, G = E / (2 (1 + nu)), e = 0.25, mu = 0.9, e_w = 1,
-Gamma = 4 at f = 30 Hz), released at rest from a loose cubic lattice above the floor:
+Gamma = 4 at f = 30 Hz), released at rest from a loose cubic lattice whose lowest layer is
+just above the floor, for 0.2 s (``--full``: 1 s):
 Young's modulus 1e6 to 1e11 Pa; restitution 0.01 to 1; friction 0 to 2; Gamma 0.1 to 200 at
 30 Hz; f 1 to 1000 Hz at A = 1 mm; N = 1, 2, 1440, 20000 (20000 only with ``--full``);
 e_w 0 and 1. Each case runs in a worker process with a hard wall-time bound (the worker is
@@ -118,7 +119,8 @@ def stability_case(case: dict) -> dict:
     t0 = time.perf_counter()
     try:
         scene = bed.scene(engine)
-        x = lattice_positions(n, bed.radius, bed.box, z0=A + 2 * bed.radius)
+        # the lowest layer just above the floor's highest point: contact within a few ms
+        x = lattice_positions(n, bed.radius, bed.box, z0=A + 1.05 * bed.radius)
         mod = __import__(engine)
         state = mod.State.from_arrays(scene, x=x, v=np.zeros_like(x))
         sim = mod.Simulation(scene, state, mod.Options())
@@ -140,7 +142,7 @@ def stability_case(case: dict) -> dict:
 def stability(engines=("softdem", "ed_bed"), full=False, t_sim=None, wall_bound=None,
               out="studies_out/stability", progress=True):
     """Run the matrix; returns the table (also written under ``out``)."""
-    t_sim = t_sim or (1.0 if full else 0.05)
+    t_sim = t_sim or (1.0 if full else 0.2)
     wall_bound = wall_bound or (600.0 if full else 20.0)
     cases = [dict(c, engine=e, t_sim=t_sim, wall_bound=wall_bound) for e in engines for c in matrix(full)]
     rows = []
