@@ -27,7 +27,6 @@ contact plane) before comparing.
 """
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +34,7 @@ import pandas as pd
 
 from .bed import PAPER_CASES, PaperBed
 from .cache import CaseCache, sweep, versions
+from .cli import executor_from, study_parser
 from .measurement import profile_case, profile_config
 from .storage import write_json, write_table
 
@@ -252,15 +252,10 @@ def plot_map(table, path):
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m studies breakdown", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default="studies_out/breakdown")
+    p = study_parser("breakdown", __doc__)
     p.add_argument("--quick", action="store_true", help="the paper's A = 1 mm cases and 8 grid cases, short runs")
-    p.add_argument("--engines", default=",".join(ENGINES))
     p.add_argument("--duration", type=float, default=None, help="statistics window [s]")
     p.add_argument("--transient", type=float, default=None, help="transient [s]")
-    p.add_argument("--workers", type=int, default=None, help="local processes (0: serial)")
-    p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address")
     a = p.parse_args(argv)
     if a.quick:
         cases = PAPER_CASES["fig5"] + grid_cases(n_gamma=4, freqs=(20.0, 100.0))
@@ -268,12 +263,8 @@ def main(argv=None) -> int:
     else:
         cases = paper_cases() + grid_cases()
         duration, transient = a.duration or 6.0, a.transient or 1.0
-    executor = None
-    if a.scheduler:
-        from distributed import Client
-        executor = Client(a.scheduler).get_executor()
     table, agree = breakdown(cases, engines=tuple(a.engines.split(",")), duration=duration,
-                             transient=transient, out=a.out, executor=executor,
+                             transient=transient, out=a.out, executor=executor_from(a),
                              max_workers=a.workers, wall_limit=600.0 if a.quick else 3600.0)
     with pd.option_context("display.max_columns", 60, "display.width", 250,
                            "display.float_format", "{:.3g}".format):

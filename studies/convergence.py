@@ -10,7 +10,6 @@ run is reported too (it falls as 1 / sqrt(duration) until it meets the bias).
 """
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
@@ -19,6 +18,7 @@ import pandas as pd
 
 from .bed import PaperBed
 from .cache import CaseCache, sweep, versions
+from .cli import executor_from, study_parser
 from .measurement import profile_case, profile_config
 from .storage import write_json, write_table
 
@@ -153,16 +153,12 @@ def _plot(table, path):
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m studies convergence", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default="studies_out/convergence")
+    p = study_parser("convergence", __doc__)
     p.add_argument("--full", action="store_true", help="the paper's 6 s and dt down to 1e-6 s")
     p.add_argument("--quick", action="store_true", help="(default) short runs")
-    p.add_argument("--engines", default="softdem,ed_bed")
-    p.add_argument("--workers", type=int, default=None)
     a = p.parse_args(argv)
     table = convergence(engines=tuple(a.engines.split(",")), quick=not a.full, out=a.out,
-                        max_workers=a.workers)
+                        executor=executor_from(a), max_workers=a.workers)
     with pd.option_context("display.max_columns", 40, "display.width", 220,
                            "display.float_format", "{:.3g}".format):
         print(table)

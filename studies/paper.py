@@ -16,7 +16,6 @@ ranges bracketing the described transitions are used and recorded in the configu
 """
 from __future__ import annotations
 
-import argparse
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +24,7 @@ import pandas as pd
 from .bed import PaperBed
 from .breakdown import SWEEP_OPTIONS, bed_mask, classify, closure_sets, kinetic_profiles, l2_error
 from .cache import CaseCache, sweep, versions
+from .cli import executor_from, study_parser
 from .figures import plt, save_figure
 from .measurement import profile_case, profile_config
 from .storage import write_json, write_table
@@ -275,23 +275,15 @@ def claims(prof, kin, engines) -> pd.DataFrame:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m studies paper", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default="studies_out/paper")
+    p = study_parser("paper", __doc__)
     p.add_argument("--quick", action="store_true", help="short runs (0.5 s after 0.3 s)")
-    p.add_argument("--engines", default="softdem,ed_bed")
     p.add_argument("--duration", type=float, default=None)
     p.add_argument("--transient", type=float, default=None)
-    p.add_argument("--workers", type=int, default=None)
-    p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address")
     a = p.parse_args(argv)
     duration = a.duration or (0.5 if a.quick else 6.0)
     transient = a.transient or (0.3 if a.quick else 1.0)
-    executor = None
-    if a.scheduler:
-        from distributed import Client
-        executor = Client(a.scheduler).get_executor()
-    table = paper(tuple(a.engines.split(",")), duration, transient, a.out, executor, a.workers)
+    table = paper(tuple(a.engines.split(",")), duration, transient, a.out, executor_from(a),
+                  a.workers)
     with pd.option_context("display.max_colwidth", 120, "display.width", 250):
         print(table)
     print(f"figures and claims written to {a.out}/")

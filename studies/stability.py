@@ -14,7 +14,6 @@ overlap relative to d over the samples, steps or events, wall seconds.
 """
 from __future__ import annotations
 
-import argparse
 import concurrent.futures as cf
 import multiprocessing as mp
 import time
@@ -25,6 +24,7 @@ import pandas as pd
 
 from .bed import PaperBed
 from .cache import versions
+from .cli import study_parser
 from .storage import write_json, write_table
 
 __all__ = ["stability", "matrix", "stability_case", "lattice_positions", "main"]
@@ -190,12 +190,9 @@ def stability(engines=("softdem", "ed_bed"), full=False, t_sim=None, wall_bound=
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m studies stability", description=__doc__,
-                                formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default="studies_out/stability")
+    p = study_parser("stability", __doc__)
     p.add_argument("--full", action="store_true")
     p.add_argument("--quick", action="store_true", help="(default) the reduced matrix")
-    p.add_argument("--engines", default="softdem,ed_bed")
     a = p.parse_args(argv)
     table = stability(tuple(a.engines.split(",")), full=a.full, out=a.out)
     with pd.option_context("display.max_columns", 20, "display.width", 220,

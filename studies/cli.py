@@ -1,0 +1,26 @@
+"""The options every study's command line shares: ``--out``, ``--engines``, ``--workers``,
+``--scheduler`` (a dask.distributed scheduler address for sweeps that outgrow one machine)."""
+from __future__ import annotations
+
+import argparse
+
+__all__ = ["study_parser", "executor_from"]
+
+
+def study_parser(name: str, doc: str, engines=True) -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog=f"python -m studies {name}", description=doc,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--out", default=f"studies_out/{name}", help="output folder")
+    if engines:
+        p.add_argument("--engines", default="softdem,ed_bed", help="comma-separated engines")
+    p.add_argument("--workers", type=int, default=None, help="local processes (0: serial)")
+    p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address")
+    return p
+
+
+def executor_from(args):
+    """A dask.distributed executor when ``--scheduler`` was given, else None (local processes)."""
+    if not args.scheduler:
+        return None
+    from distributed import Client
+    return Client(args.scheduler).get_executor()
