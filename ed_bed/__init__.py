@@ -9,6 +9,21 @@ Exact free flight under gravity between instantaneous collisions; no time step. 
     sim = ed_bed.Simulation(scene, state)
     sim.advance_to(1.0)
     print(sim.sample().x, sim.ledger.residual)
+
+Modules (one concept each): ``config`` (Scene, Options, State, Floor, Box, restitution laws),
+``floor_events`` (the floor root finder and its guarantee, take-off, lid), ``calendar`` (the
+tournament tree of per-sphere next events), ``rules`` (collision evaluators: restitution laws,
+Walton's rough spheres, walls in their own frame, a sphere held by the floor), ``engine``
+(delayed states, cell grid, prediction), ``loop`` (the one event loop and the storm watchdog),
+``simulation`` (the stepping protocol, Sample, Ledger, save/load), ``pour`` (preparation).
+
+Conventions beyond the README protocol: ``Ledger`` also counts collisions, floor and lid
+collisions, cell crossings, take-offs, riding entries, stale events and rechecks, and carries the
+collision virial (pressure of bulk scenes); ``Sample.riding`` marks spheres riding the floor;
+``Simulation.trace()`` returns the event trace when ``Options(trace=capacity)``; periodic axes
+must be longer than two diameters (unique nearest image). Named failures: ``EventStorm``,
+``OverlapError`` (checking mode), ``NonFiniteError``; bad input raises ``ValueError`` naming the
+field, the value and the allowed range.
 """
 from .config import (Box, ConstantRestitution, Floor, Options, Scene, State,
                      VelocityDependentRestitution, hertz_contact_time)
