@@ -9,8 +9,8 @@ G = 1e8 Pa as printed, e = 0.25, mu = 0.9; elastic frictionless floor; 80 x 80 m
 with ``softdem.State.load(softdem.PAPER_BED_SETTLED)``; its time is 0 and it carries the
 tangential contact history (the file also holds ``seed``, ``settle_time`` [s simulated] and
 ``settle_steps``).  Settled with dt = 0.2 t_R = 1.30e-5 s to a kinetic energy below
-(1/2) M (1e-3 sqrt(g d))^2: 1.24 s of simulated settling (95420 steps); bed 0.355 m deep,
-bulk volume fraction 0.586 (a loose frictional packing).
+(1/2) M (1e-3 sqrt(g d))^2: 1.14 s of simulated settling (87725 steps); bed 0.355 m deep,
+bulk volume fraction 0.589 (a loose frictional packing).
 """
 from __future__ import annotations
 
