@@ -98,18 +98,27 @@ def test_homogeneous_cooling(e):
     # (vortex) instability of this box shows beyond tau ~ 25 (T above the law by 1-2 % and
     # growing), so stop at 20 (T falls to 0.28 T0); at e = 0.98, 60 (T falls to 0.45 T0).
     taus = 20.0 if e == 0.9 else 60.0
-    rec, T0, w0, sim = cooling_run(n, eta, e, taus)
-    t, tau, T = rec.T
-    # T against collisions per sphere: T0 exp(-(1 - e^2) tau / 3), independent of n, g0, d
-    pred = T0 * np.exp(-(1 - e * e) * tau / 3)
-    err = np.max(np.abs(T / pred - 1))
-    print(f"e={e}: max rel. deviation from exp law {err:.4f}")
+    # one run of N = 1000 fluctuates by 1-3.6 % about the law at e = 0.9 (seeds 1-4: 0.8, 1.2,
+    # 0.8, 3.6 %); an ensemble of 4 runs (4000 spheres) brings that to about 1 %, so the 2 %
+    # and 3 % tests below test the engine, not the luck of one seed
+    seeds = (1, 2, 3, 4)
+    tau_grid = np.linspace(0.5, taus, 40)
+    ratio_exp = []
+    ratio_haff = []
+    for seed in seeds:
+        rec, T0, w0, sim = cooling_run(n, eta, e, taus, seed=seed)
+        t, tau, T = rec.T
+        L = sim.ledger
+        assert abs(L.residual) <= 1e-10 * L.flowed
+        # T against collisions per sphere: T0 exp(-(1 - e^2) tau / 3), independent of n, g0, d
+        ratio_exp.append(np.interp(tau_grid, tau, T / (T0 * np.exp(-(1 - e * e) * tau / 3))))
+        # Haff's law with the Enskog time t0 = 6 / ((1 - e^2) omega0)
+        t0 = 6 / ((1 - e * e) * w0)
+        t_grid = np.interp(tau_grid, tau, t)
+        ratio_haff.append(np.interp(t_grid, t, T / (T0 / (1 + t / t0) ** 2)))
+    err = np.max(np.abs(np.mean(ratio_exp, axis=0) - 1))
+    errh = np.max(np.abs(np.mean(ratio_haff, axis=0) - 1))
+    print(f"e={e}: ensemble of {len(seeds)}: max rel. deviation from exp law {err:.4f}, "
+          f"from Haff {errh:.4f}")
     assert err < 0.02
-    # Haff's law with the Enskog time t0 = 6 / ((1 - e^2) omega0): 3 %
-    t0 = 6 / ((1 - e * e) * w0)
-    haff = T0 / (1 + t / t0) ** 2
-    errh = np.max(np.abs(T / haff - 1))
-    print(f"e={e}: max rel. deviation from Haff {errh:.4f}")
     assert errh < 0.03
-    L = sim.ledger
-    assert abs(L.residual) <= 1e-10 * L.flowed
