@@ -6,7 +6,8 @@ The bed: 1440 spheres, d = 12 mm, rho = 1000 kg/m^3, E = 1e8 Pa, nu = 0.25, G = 
 (``softdem.PAPER_BED_SETTLED``), vibrating at 1 mm / 100 Hz, ledger and floor on.  For each
 time step (1e-5 and 1e-6 s) and thread count (1 and 2) it prints particle-steps per
 second, wall seconds per simulated second and the peak resident memory, after a warm-up
-(compilation, cached after the first run); then the time the pour-and-settle takes
+(compilation, cached after the first run, and 0.02 s of vibration, 0.005 s with --quick, so
+that every case times the same stage of the run); then the time the pour-and-settle takes
 (``softdem.pour``, seed 2014) unless ``--quick``.
 
 ``--vs-liggghts`` also runs the LIGGGHTS 3.8 deck of ``../shared/peers/liggghts`` on the
@@ -108,7 +109,9 @@ def main(argv: list[str] | None = None) -> int:
         for th in ths:
             # at dt = 1e-6 time a tenth of the simulated span (same number of steps order)
             span = dur if dt >= 1e-5 else dur / 10
-            r, wps, wall, steps, rel, reb = _case(dt, th, span, warmup=min(span, 0.005), repeat=rep)
+            # the same physical window for every step: after the floor's start-up jolt
+            warm = 0.005 if args.quick else 0.02
+            r, wps, wall, steps, rel, reb = _case(dt, th, span, warmup=warm, repeat=rep)
             rates[(dt, th)] = r
             print(f"  dt = {dt:.0e} s, {th} thread{'s' if th > 1 else ' '}: {r:.3e} particle-steps/s "
                   f"({r / LIGGGHTS_REF:.2f}x LIGGGHTS ref 4.1e6), {wps:8.1f} wall s per simulated s, "
