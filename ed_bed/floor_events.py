@@ -12,8 +12,11 @@ the first time t >= t0 at which f goes from > 0 to <= 0 (or, at t = t0 itself, f
 f'(t0) < 0), to within the final bracket of a few ulps, and never a time before that root:
 
 1. f > 0 while the parabola p(tau) = z0 + vz0 tau - g tau^2 / 2 - R stays above A, so the
-   search starts where p first reaches A (closed form); f <= 0 is certain once p reaches -A, so
-   the search ends there (or at the caller's horizon ``tmax``: the sphere's other next event).
+   search starts where p first reaches A (closed form); f <= 0 is certain once p descends
+   through -A for good (the larger root: a sphere just leaving the floor at its trough is
+   followed to its next descent), so the search ends there, nudged by ulps until f <= 0 holds in
+   floating point too (on a still floor the root is exactly there), or at the caller's horizon
+   ``tmax`` (the sphere's other next event; no contact before it means none is reported).
 2. The zeros of f'' are known in closed form (sin(w t + phi) = 1/Gamma, Gamma = A w^2 / g; none
    when Gamma <= 1). Between consecutive zeros f' is monotone, so it has at most one zero, which
    bisection on f' brackets exactly. Between the zeros of f', f is monotone.
