@@ -151,7 +151,7 @@ class PaperBed:
         """Positions (N, 3) [m] of the poured and settled bed (softdem ``pour``).
 
         The paper's own bed is shipped (``softdem.PAPER_BED_SETTLED``, poured with seed 2014:
-        bed 0.355 m deep, bulk volume fraction 0.586); other beds are poured and settled here
+        bed 0.355 m deep, bulk volume fraction 0.589); other beds are poured and settled here
         with ``softdem.pour`` (a minute or so for 1440 spheres).
         """
         return _settled_positions(self._particle_key(), seed)
