@@ -6,7 +6,10 @@ relative L2 error of Ek(z), T(z) and eta(z) against the finest setting of the sa
 with that reference's own relative standard error (``ref_se_*``): an error below the
 reference's standard error is not resolved. For the duration series the standard error of each
 run is reported too (it falls as 1 / sqrt(duration) until it meets the bias).
-``cheapest`` picks, per engine, the least wall time whose errors are all within 2%.
+``cheapest`` picks, per engine and setting, the least wall time whose errors are all within
+2% (excluding the reference itself). In a chaotic bed two settings give different trajectories,
+so the errors are statistical unless the windows are long: read each error against
+``ref_se_*`` and ``se_*``.
 """
 from __future__ import annotations
 
@@ -50,7 +53,7 @@ def _series(engine, setting, values, base, cache, make_config, executor, max_wor
     ref = tables[ok[0]] if ok else None
     rows = []
     for v, t in zip(values, tables):
-        row = {"engine": engine, "setting": setting, "value": v,
+        row = {"engine": engine, "setting": setting, "value": v, "reference": t is ref,
                "status": t.attrs.get("status"), "wall": t.attrs.get("wall_seconds", np.nan),
                "simulated": t.attrs.get("duration", np.nan)}
         if ref is not None and len(t):
@@ -109,14 +112,16 @@ def _kinetic_rows(bed):
         t0 = time.perf_counter()
         try:
             k = kinetic.solve(**bed.kinetic_inputs(), closure="dense", **kw)
-            status = str(k.attrs.get("status"))
+            st = k.attrs.get("status")
+            status = getattr(st, "name", str(st))
         except (RuntimeError, ValueError) as exc:
             k, status = None, f"{type(exc).__name__}: {exc}"
         row = {"engine": "kinetic", "setting": name, "value": v, "status": status,
-               "wall": time.perf_counter() - t0}
+               "wall": time.perf_counter() - t0, "reference": False}
         if k is not None and len(k):
             if ref is None or (name == "max_nodes" and v == 100000):
                 ref = k
+                row["reference"] = True
             mask = np.ones(len(k), bool)
             for q in ("T", "eta"):
                 row[f"err_{q}"] = l2_error(k["x"], k[q], ref["x"], ref[q], mask)
@@ -125,10 +130,16 @@ def _kinetic_rows(bed):
 
 
 def cheapest(table, tol=0.02) -> pd.DataFrame:
-    """Per engine, the least-wall-time row whose Ek, T and eta errors are all within ``tol``."""
-    cols = [c for c in ("err_Ek", "err_T", "err_eta") if c in table]
-    ok = table[(table[cols].fillna(np.inf) <= tol).all(axis=1) | table["engine"].eq("kinetic")
-               & (table[[c for c in ("err_T", "err_eta") if c in table]].fillna(np.inf) <= tol).all(axis=1)]
+    """Per engine and setting, the least-wall-time row (other than the reference itself) whose
+    errors are all within ``tol`` (Ek, T, eta for the particle engines; T, eta for kinetic)."""
+    def within(cols):
+        cols = [c for c in cols if c in table]
+        return (table[cols].fillna(np.inf) <= tol).all(axis=1)
+    kin = table["engine"].eq("kinetic")
+    ok = table[~table["reference"].astype(bool)
+               & ((~kin & within(("err_Ek", "err_T", "err_eta"))) | (kin & within(("err_T", "err_eta"))))]
+    if ok.empty:
+        return ok
     return ok.loc[ok.groupby(["engine", "setting"])["wall"].idxmin()].reset_index(drop=True)
 
 
