@@ -49,6 +49,11 @@ ENGINES = ("softdem", "ed_bed")
 SWEEP_OPTIONS = {"softdem": {"overlap_bound": 0.25}}
 
 
+def wall_bound(quick: bool) -> float:
+    """Wall-time bound of one sweep case [s]: the same in every study, so cases are shared."""
+    return 600.0 if quick else 3600.0
+
+
 def grid_cases(n_gamma=6, freqs=(10.0, 20.0, 30.0, 50.0, 70.0, 100.0), gamma_range=(0.3, 80.0),
                g=9.81):
     """(A, f) of a grid over Gamma (log spaced) and f; A = Gamma g / (2 pi f)^2."""
@@ -183,10 +188,11 @@ def agreement(profiles: dict) -> pd.DataFrame:
 
 
 def breakdown(cases, engines=ENGINES, duration=2.0, transient=1.0, out="studies_out/breakdown",
-              executor=None, max_workers=None, progress=True, wall_limit=1800.0):
-    """Run the breakdown study; returns (table, agreement table). Cases are cached in ``out``."""
+              executor=None, max_workers=None, progress=True, wall_limit=1800.0, cache=None):
+    """Run the breakdown study; returns (table, agreement table). Cases are cached in ``cache``
+    (default ``<out>/cases``)."""
     out = Path(out)
-    cache = CaseCache(out / "cases")
+    cache = CaseCache(out / "cases" if cache is None else cache)
     configs, keys = [], []
     for A, f in cases:
         bed = PaperBed(amplitude=A, frequency=f)
@@ -265,7 +271,8 @@ def main(argv=None) -> int:
         duration, transient = a.duration or 6.0, a.transient or 1.0
     table, agree = breakdown(cases, engines=tuple(a.engines.split(",")), duration=duration,
                              transient=transient, out=a.out, executor=executor_from(a),
-                             max_workers=a.workers, wall_limit=600.0 if a.quick else 3600.0)
+                             max_workers=a.workers, wall_limit=wall_bound(a.quick),
+                             cache=a.cache)
     with pd.option_context("display.max_columns", 60, "display.width", 250,
                            "display.float_format", "{:.3g}".format):
         print(table)

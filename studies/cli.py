@@ -11,6 +11,8 @@ def study_parser(name: str, doc: str, engines=True) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=f"python -m studies {name}", description=doc,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--out", default=f"studies_out/{name}", help="output folder")
+    p.add_argument("--cache", default="studies_out/cases",
+                   help="case cache shared by all studies (a case run by one is reused by another)")
     if engines:
         p.add_argument("--engines", default="softdem,ed_bed", help="comma-separated engines")
     p.add_argument("--workers", type=int, default=None, help="local processes (0: serial)")

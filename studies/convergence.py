@@ -65,11 +65,11 @@ def _series(engine, setting, values, base, cache, make_config, executor, max_wor
 
 
 def convergence(bed=None, engines=("softdem", "ed_bed"), quick=True, out="studies_out/convergence",
-                executor=None, max_workers=None, progress=True):
+                executor=None, max_workers=None, progress=True, cache=None):
     """Run the convergence series; returns the table (also written under ``out``)."""
     bed = bed or PaperBed(amplitude=0.001, frequency=100.0)
     out = Path(out)
-    cache = CaseCache(out / "cases")
+    cache = CaseCache(out / "cases" if cache is None else cache)
     dur, tr = (0.3, 0.2) if quick else (6.0, 1.0)
     rows = []
     if "softdem" in engines:
@@ -169,7 +169,7 @@ def main(argv=None) -> int:
     p.add_argument("--quick", action="store_true", help="(default) short runs")
     a = p.parse_args(argv)
     table = convergence(engines=tuple(a.engines.split(",")), quick=not a.full, out=a.out,
-                        executor=executor_from(a), max_workers=a.workers)
+                        executor=executor_from(a), max_workers=a.workers, cache=a.cache)
     with pd.option_context("display.max_columns", 40, "display.width", 220,
                            "display.float_format", "{:.3g}".format):
         print(table)

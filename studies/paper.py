@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from .bed import PaperBed
-from .breakdown import SWEEP_OPTIONS, bed_mask, classify, closure_sets, kinetic_profiles, l2_error
+from .breakdown import SWEEP_OPTIONS, bed_mask, wall_bound, classify, closure_sets, kinetic_profiles, l2_error
 from .cache import CaseCache, sweep, versions
 from .cli import executor_from, study_parser
 from .figures import plt, save_figure
@@ -75,10 +75,11 @@ def _cases():
 
 
 def paper(engines=("softdem", "ed_bed"), duration=6.0, transient=1.0, out="studies_out/paper",
-          executor=None, max_workers=None, progress=True, wall_limit=1800.0):
-    """Run every figure's cases (cached), draw figures 3-11, return the claims table."""
+          executor=None, max_workers=None, progress=True, wall_limit=3600.0, cache=None):
+    """Run every figure's cases (cached in ``cache``, default ``<out>/cases``), draw figures
+    3-11, return the claims table."""
     out = Path(out)
-    cache = CaseCache(out / "cases")
+    cache = CaseCache(out / "cases" if cache is None else cache)
     cases = _cases()
     configs = [profile_config(PaperBed(amplitude=A, frequency=f), e, duration, transient,
                               wall_limit=wall_limit, **SWEEP_OPTIONS.get(e, {}))
@@ -283,7 +284,7 @@ def main(argv=None) -> int:
     duration = a.duration or (0.5 if a.quick else 6.0)
     transient = a.transient or (0.3 if a.quick else 1.0)
     table = paper(tuple(a.engines.split(",")), duration, transient, a.out, executor_from(a),
-                  a.workers)
+                  a.workers, wall_limit=wall_bound(a.quick), cache=a.cache)
     with pd.option_context("display.max_colwidth", 120, "display.width", 250):
         print(table)
     print(f"figures and claims written to {a.out}/")
