@@ -79,7 +79,8 @@ import numpy as np
 from ._jit import njit
 
 __all__ = ["pair_constants", "beta", "hertz_contact_time", "hertz_max_overlap",
-           "static_overlap", "model_restitution", "compressive_impulse_ratio"]
+           "static_overlap", "model_restitution", "compressive_impulse_ratio",
+           "damped_step_limit", "damping_time_step"]
 
 SQRT56x2 = 2.0 * math.sqrt(5.0 / 6.0)
 GSIGN = 1.0
@@ -230,6 +231,86 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
         q_t -= 0.25 * (st + sprev) * (dn2 - dd)
         q_t -= GSIGN * (gnew - gprev)
     return fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gnew
+
+
+# ---------------------------------------------------------------- the damping's step bound
+REF_CONTACTS = 3        # contacts of the reference mode (see damping_time_step)
+REF_OVERLAP = 0.01      # its overlap, fraction of the radius
+
+
+def damped_step_limit(omega, zeta):
+    r"""Largest stable step [s] of the kernel's scheme for x'' + 2 zeta omega x' + omega^2 x = 0.
+
+    The damping force sees the half-step velocity (``softdem._kernel``), so one step maps
+    (x_{k+1}, dt v_{k+1/2}) by [[1 - h^2, 1 - C], [-h^2, 1 - C]] with h = omega dt and
+    C = 2 zeta h: trace 2 - h^2 - C, determinant 1 - C.  Jury's conditions give C < 2 and
+
+    .. math::  \omega\,\Delta t < 2\,(\sqrt{1 + \zeta^2} - \zeta)
+
+    (2 undamped; about 1 / zeta for zeta >> 1).  Near the bound the discrete oscillation is
+    barely damped, the contact's energy error is no longer O(dt^2) and the ledger residual
+    jumps (with friction the Coulomb cap keeps it bounded: it chatters instead of blowing up).
+    """
+    return 2.0 * (math.sqrt(1.0 + zeta * zeta) - zeta) / omega
+
+
+def damping_time_step(scene, damping="standard", contacts=REF_CONTACTS, overlap=REF_OVERLAP):
+    r"""The explicit stability bound [s] of the contacts' damped oscillations (a reference mode).
+
+    With friction the stiffest damped mode is tangential and rotational: the contact point
+    of two spheres of mass m (I = 2 m R^2 / 5) answers a tangential force with the mobility
+    2 (1/m + R^2/I) = 7/m, 3.5 times that of their centres (1/m*), while c_t is built with m*
+    (``pair_constants``).  So the mode's damping ratio is sqrt(5/6) |beta| sqrt(3.5 k) for
+    k contacts per sphere acting together (co-rotating neighbours), not sqrt(5/6) |beta|:
+    1.41 at e = 0.01, 0.77 at e = 0.25 for k = 1, and more with k.  The reference mode has
+    ``contacts`` contacts of overlap ``overlap`` x R on the smallest sphere:
+
+    .. math::  \omega_t^2 = \frac{7k}{m} S_t(\alpha),\qquad
+               \zeta_t = \frac{c_t}{2}\sqrt{\frac{7k}{m S_t}},\qquad
+               \omega_n^2 = \frac{2k}{m} S_n(\alpha),\qquad
+               \zeta_n = \frac{c_n}{2}\sqrt{\frac{2k}{m S_n}}
+
+    (the floor contact: k = 1, mobilities 3.5/m and 1/m, with R* = R, m* = m), and the bound
+    is the smallest ``damped_step_limit`` of these modes.  Divided by the Rayleigh time it
+    depends on nu, e and (alpha/R)^(1/4) only.  The defaults (k = 3, alpha = 0.01 R) are
+    calibrated on the case that showed the problem (100 spheres of 12 mm, E = 1e8,
+    G = E/2.5, mu = 0.9, thrown at Gamma = 4, 30 Hz): at e = 0.01 the ledger residual was
+    4.3e-2 of the energy that flowed at 0.2 t_R, 3.8e-3 at 0.16 t_R, 1.3e-3 at 0.128 t_R
+    (this bound) and it falls at second order below; at e = 0.25 the bound is 0.236 t_R, so
+    the default 0.2 t_R is kept there.  Bounds in Rayleigh times (nu = 0.25, any E, G):
+
+    ====== ======= ======= ======= ======= =======
+    e      0.0     0.01    0.1     0.25    0.5
+    ====== ======= ======= ======= ======= =======
+    bound  0.107   0.128   0.172   0.236   0.356
+    ====== ======= ======= ======= ======= =======
+    """
+    r = np.asarray(scene.radius, dtype=float)
+    i = int(np.argmin(r))
+    R = float(r[i])
+    m = float(np.asarray(scene.mass, dtype=float)[i])
+    a = overlap * R
+    k = float(contacts)
+    mat = scene.material
+    best = math.inf
+    cases = [(mat, None, mat.restitution, mat.friction, 0.5, 2.0 * k / m, 7.0 * k / m)]
+    if scene.floor is not None or scene.lid is not None:
+        fm = scene.floor_material
+        cases.append((mat, fm, fm.restitution, fm.friction, 1.0, 1.0 / m, 3.5 / m))
+    for mi, mj, e, mu, f, mob_n, mob_t in cases:
+        E, G = effective_moduli(mi, mj)
+        rs, ms = f * R, f * m            # R*, m* (f = 1/2: equal spheres; 1: the floor)
+        coef = SQRT56x2 * abs(beta(e))
+        sn = 2.0 * E * math.sqrt(rs * a)
+        cdn = coef * math.sqrt(sn * ms)
+        wn = math.sqrt(sn * mob_n)
+        best = min(best, damped_step_limit(wn, 0.5 * cdn * mob_n / wn))
+        if mu > 0.0:
+            st = 8.0 * G * math.sqrt(rs * a)
+            cdt = cdn if damping == "paper" else coef * math.sqrt(st * ms)
+            wt = math.sqrt(st * mob_t)
+            best = min(best, damped_step_limit(wt, 0.5 * cdt * mob_t / wt))
+    return best
 
 
 # ---------------------------------------------------------------- reference formulas

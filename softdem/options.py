@@ -20,8 +20,11 @@ class Options:
     Parameters
     ----------
     dt : float or None
-        Time step [s], > 0.  None: 0.2 x the Rayleigh time of the particles; a larger step
-        is allowed but warns (``Simulation`` issues a ``RuntimeWarning``).
+        Time step [s], > 0.  None: 0.2 x the Rayleigh time of the particles, or the
+        explicit stability bound of the contact damping when that is smaller
+        (``softdem.contact.damping_time_step``: with friction, below restitution ~0.3;
+        0.128 t_R at e = 0.01); a larger step is allowed but warns (``Simulation`` issues a
+        ``RuntimeWarning``).  ``Simulation.dt_bound`` holds the default.
     skin : float or None
         Verlet skin [m], > 0; the list is rebuilt when a particle has moved skin / 2.
         None: 0.25 x the largest radius.

@@ -16,7 +16,7 @@ import numpy as np
 
 from . import _kernel as K
 from ._energy import energies as _energies_kernel
-from .contact import pair_constants
+from .contact import damping_time_step, pair_constants
 from .errors import (EnergyGrowthError, NeighbourOverflowError, NonFiniteError,
                      OverlapError)
 from .ledger import Ledger, Sample
@@ -123,10 +123,21 @@ class Simulation:
         self.n = n
         rmax = float(r.max())
         t_r = scene.rayleigh_time()
-        dt = opts.dt if opts.dt is not None else 0.2 * t_r
+        # the default: 0.2 Rayleigh times, or less when the contact damping's explicit
+        # bound is smaller (restitution below about 0.3 with friction; see
+        # contact.damping_time_step)
+        dt_damp = damping_time_step(scene, opts.damping)
+        self.dt_bound = min(0.2 * t_r, dt_damp)
+        dt = opts.dt if opts.dt is not None else self.dt_bound
         if dt > 0.2 * t_r * (1 + 1e-9):
             warnings.warn(f"Options.dt = {dt:.3g} s exceeds 0.2 x the Rayleigh time "
                           f"({0.2 * t_r:.3g} s): contacts may be under-resolved",
+                          RuntimeWarning, stacklevel=3)
+        if dt > dt_damp * (1 + 1e-9):
+            warnings.warn(f"Options.dt = {dt:.3g} s exceeds the explicit stability bound of "
+                          f"the contact damping ({dt_damp:.3g} s, softdem.contact."
+                          "damping_time_step): heavily damped contacts may chatter and the "
+                          "energy ledger lose its second order; reduce the time step",
                           RuntimeWarning, stacklevel=3)
         self.dt = dt
         skin = opts.skin if opts.skin is not None else 0.25 * rmax
