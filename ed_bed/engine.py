@@ -80,8 +80,8 @@ L_FLOOR, L_LID, L_PPN, L_PPT, L_PFN, L_PFT, L_VIR = range(7)
 NL = 7
 # counters CNTR
 C_EVENTS, C_PP, C_FLOOR, C_LID, C_CELL, C_TAKEOFF, C_RIDE, C_STALE, C_TC, C_RECHECK, C_WIN, \
-    C_TRACE, C_TRACE_LOST = range(13)
-NC = 13
+    C_TRACE, C_TRACE_LOST, C_ADVANCE = range(14)
+NC = 14
 
 K_NONE, K_PAIR, K_FLOOR, K_LID, K_CELL, K_TAKEOFF, K_RECHECK = 0, 1, 2, 3, 4, 5, 6
 
@@ -188,7 +188,7 @@ def pair_time_linear(dx, dy, dz, ux, uy, uz, sig):
 
 
 @njit
-def pair_time_riding(i, j, sx, sy, sz, t, tmax, X, V, TP, RIDE, R, fp):
+def pair_time_riding(i, j, sx, sy, sz, t, tmax, X, V, TP, RIDE, R, fp, CNTR):
     """Contact time of a pair of which one sphere rides the floor (non-linear relative motion),
     by conservative advancement: a step never longer than a lower bound of the time to contact,
     from |d'| <= |du| + a_max tau (a_max = g + A w^2) or from the second-order bound
@@ -200,6 +200,7 @@ def pair_time_riding(i, j, sx, sy, sz, t, tmax, X, V, TP, RIDE, R, fp):
     amax = fp[F_G] + fp[F_A] * fp[F_W] * fp[F_W]
     tau = t
     for it in range(500):
+        CNTR[C_ADVANCE] += 1
         xi, yi, zi, vzi = pos_at(i, tau, X, V, TP, RIDE, R, fp)
         xj, yj, zj, vzj = pos_at(j, tau, X, V, TP, RIDE, R, fp)
         dx = xi - xj - sx
@@ -315,7 +316,8 @@ def crossing_time(i, X, V, RIDE, CC, fp, GF, GI):
 
 
 @njit
-def scan_pairs(i, t, o0, o1, o2, lone, tmax, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, GF, GI):
+def scan_pairs(i, t, o0, o1, o2, lone, tmax, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, GF, GI,
+               CNTR):
     """Earliest pair event of sphere i (at time t) with the spheres of the neighbouring cells.
 
     Offsets -1..1 on every axis, except on axis ``lone`` (0..2) where only offset o_lone is
@@ -390,7 +392,7 @@ def scan_pairs(i, t, o0, o1, o2, lone, tmax, X, V, TP, RIDE, R, CNT, CC, HEAD, N
                                 nonlin = True
                                 hor = best if best < tmax else tmax
                                 tc, trc = pair_time_riding(i, j, sx, sy, sz, t, hor,
-                                                           X, V, TP, RIDE, R, fp)
+                                                           X, V, TP, RIDE, R, fp, CNTR)
                             if trc < best:
                                 best = trc
                                 kind = K_RECHECK
@@ -546,7 +548,7 @@ def _finish(i, t, best, kind, partner, pcnt, X, V, RIDE, R, CC, fp, ip, GF, GI,
 
 @njit
 def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-            EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK):
+            EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR):
     """Schedule sphere i's next event (i is at time t): full scan of the 27 cells.
     The best pair event is also kept as i's candidate (PT, PP, PC, PK) for ``predict_cross``."""
     dtc, code = crossing_time(i, X, V, RIDE, CC, fp, GF, GI)
@@ -557,7 +559,7 @@ def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
                                             NXT, fp, GF, GI)
     if nonlin:
         tp_, pp, pc, pk, nonlin = scan_pairs(i, t, 0, 0, 0, -1, tcr, X, V, TP, RIDE, R, CNT, CC,
-                                             HEAD, NXT, fp, GF, GI)
+                                             HEAD, NXT, fp, GF, GI, CNTR)
     PT[i] = tp_
     PP[i] = pp
     PC[i] = pc
@@ -570,7 +572,7 @@ def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
 
 @njit
 def predict_cross(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                  EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK):
+                  EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR):
     """Re-schedule sphere i just after it crossed into a new cell along axis k (upwards if up).
 
     If i's pair candidate from its last full scan is still valid (the partner has not changed
@@ -581,7 +583,7 @@ def predict_cross(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF
     pk = PK[i]
     if pk < 0 or RIDE[i] or (pk == K_PAIR and CNT[PP[i]] != PC[i]):
         predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+                EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
         return
     dtc, code = crossing_time(i, X, V, RIDE, CC, fp, GF, GI)
     tcr = t + dtc
@@ -590,7 +592,7 @@ def predict_cross(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF
                                          NXT, fp, GF, GI)
     if nonlin:
         predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+                EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
         return
     if tp_ < PT[i]:
         PT[i] = tp_

@@ -37,7 +37,7 @@ from .rules import collide_held, collide_pair, collide_wall, restitution
 
 @njit
 def init_calendar(t, X, V, TP, RIDE, R, CNT, CC, CELL, HEAD, NXT, PRV, fp, ip, GF, GI,
-                  EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK):
+                  EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR):
     """Assign cells, predict every sphere's first event at time t, build the tree."""
     n = ip[I_N]
     HEAD[:] = -1
@@ -49,7 +49,7 @@ def init_calendar(t, X, V, TP, RIDE, R, CNT, CC, CELL, HEAD, NXT, PRV, fp, ip, G
         EVT[i] = np.inf
     tree_build(TREE, EVT, n, ip[I_P])
     for i in range(n):
-        predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+        predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
 
 
 @njit
@@ -190,7 +190,7 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 CNTR[C_STALE] += 1
                 advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
                 predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                        EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+                        EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
                 continue
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             advance(j, t, X, V, TP, RIDE, R, M, fp, LED)
@@ -248,9 +248,9 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 diag[1] = i
                 return 3
             predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
             predict(j, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
             if check:
                 for q in (i, j):
                     ov = _overlap_check(q, t, X, V, TP, RIDE, R, CC, HEAD, NXT, fp, GF, GI, diag)
@@ -275,7 +275,7 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             link(i, CC, CELL, HEAD, NXT, PRV, GI)
             CNTR[C_CELL] += 1
             predict_cross(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
         elif kind == K_FLOOR or kind == K_LID:
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             if kind == K_FLOOR:
@@ -329,7 +329,7 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 diag[1] = i
                 return 3
             predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
         elif kind == K_TAKEOFF:
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             RIDE[i] = 0
@@ -338,9 +338,9 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             if tracing:
                 _trace(K_TAKEOFF, i, -1, t, X, V, RIDE, TRF, TRI, CNTR)
             predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
         else:  # K_RECHECK or K_NONE with a finite time
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             CNTR[C_RECHECK] += 1
             predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK)
+                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)

@@ -70,7 +70,10 @@ class Ledger:
     residual = floor_work + lid_work - dissipated - (held - held_initial): round-off only.
     Counters: events (every event processed, including cell crossings, stale re-predictions and
     rechecks), collisions (sphere-sphere), floor_collisions, lid_collisions, cell_crossings,
-    takeoffs, riding_entries, stale, rechecks, tc_elastic (collisions the TC rule made elastic).
+    takeoffs, riding_entries, stale, rechecks, tc_elastic (collisions the TC rule made elastic);
+    advancement_steps: steps of the conservative advancement that predicts a pair with a riding
+    sphere (the one loop inside a prediction not bounded by the neighbour count: work that is
+    not an event).
     """
 
     floor_work: float
@@ -98,6 +101,7 @@ class Ledger:
     rechecks: int
     tc_elastic: int
     collision_virial: float = 0.0
+    advancement_steps: int = 0
 
     @property
     def flowed(self) -> float:
@@ -196,7 +200,7 @@ class Simulation:
         init_calendar(state.t, a["X"], a["V"], a["TP"], a["RIDE"], a["R"], a["CNT"], a["CC"],
                       a["CELL"], a["HEAD"], a["NXT"], a["PRV"], a["fp"], a["ip"], a["GF"], a["GI"],
                       a["EVT"], a["EVK"], a["EVP"], a["EVC"], a["TREE"], a["PT"], a["PP"], a["PC"],
-                      a["PK"])
+                      a["PK"], a["CNTR"])
 
     # ------------------------------------------------------------------ packing
     @staticmethod
@@ -383,7 +387,7 @@ class Simulation:
             lid_collisions=int(c[E.C_LID]), cell_crossings=int(c[E.C_CELL]),
             takeoffs=int(c[E.C_TAKEOFF]), riding_entries=int(c[E.C_RIDE]), stale=int(c[E.C_STALE]),
             rechecks=int(c[E.C_RECHECK]), tc_elastic=int(c[E.C_TC]),
-            collision_virial=float(led[E.L_VIR]))
+            collision_virial=float(led[E.L_VIR]), advancement_steps=int(c[E.C_ADVANCE]))
 
     def state(self) -> State:
         """The engine's state at ``self.t`` (positions wrapped, z from the floor's mean)."""
@@ -430,6 +434,9 @@ class Simulation:
         with np.load(os.fspath(path), allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
             arrays = {k: np.array(z[k]) for k in _ARRAYS}
+        if arrays["CNTR"].size < E.NC:  # saved before a counter was added: start it at 0
+            arrays["CNTR"] = np.concatenate([arrays["CNTR"], np.zeros(E.NC - arrays["CNTR"].size,
+                                                                      np.int64)])
         self = cls.__new__(cls)
         self.scene = _scene_from_dict(meta["scene"])
         self.options = _options_from_dict(meta["options"])
