@@ -8,6 +8,7 @@ Set ``NUMBA_DISABLE_JIT=1`` to run every kernel as plain Python (coverage, debug
 """
 from __future__ import annotations
 
+import ast
 import hashlib
 import os
 from pathlib import Path
@@ -15,15 +16,36 @@ from pathlib import Path
 import numba
 
 
+def _code_of(source: bytes) -> bytes:
+    """What the compiled code depends on: the syntax tree without docstrings (comments and line
+    numbers are not in it). A file that does not parse is taken as it is."""
+    try:
+        tree = ast.parse(source)
+    except SyntaxError:
+        return source
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef))
+                and body and isinstance(body[0], ast.Expr)
+                and isinstance(body[0].value, ast.Constant) and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree).encode()
+
+
 def _invalidate_stale_cache() -> None:
     """numba's cache tracks each function's own file only: a kernel cached in loop.py keeps an
-    old copy of a helper edited in floor_events.py. Hash every source file of the package and
-    drop the package's cache files when the hash changed."""
+    old copy of a helper edited in floor_events.py. Hash the code of every source file of the
+    package and drop the package's cache files when it changed.
+
+    Docstrings and comments are not code: editing them leaves the other files' caches in place
+    (numba itself still recompiles the functions of the edited file when they are called from
+    Python). A cold compilation of the package costs 40 s of CPU (measured), and a study's first
+    ed_bed case in a fresh worker pays it: the stability study's "29 s for 4600 events"."""
     here = Path(__file__).resolve().parent
     h = hashlib.sha1()
     for p in sorted(here.glob("*.py")):
         h.update(p.name.encode())
-        h.update(p.read_bytes())
+        h.update(_code_of(p.read_bytes()))
     digest = h.hexdigest()
     cache = here / "__pycache__"
     stamp = cache / "ed_bed_sources.sha1"
