@@ -193,11 +193,15 @@ def claims(prof, kin, engines) -> pd.DataFrame:
     for e in engines:
         a, b = get(0.002, 10.0, e), get(0.005, 10.0, e)
         if a is not None and b is not None:
+            # the coherent part of the motion: 1 - T_local/Ek removes all collective motion of a
+            # height bin, phase-locked or not (a thrown bed need not repeat with the drive)
             ca = 1 - a.attrs["bulk"]["T_local"] / a.attrs["bulk"]["Ek"]
-            cb = 1 - b.attrs["bulk"]["T"] / b.attrs["bulk"]["Ek"]
+            cb = 1 - b.attrs["bulk"]["T_local"] / b.attrs["bulk"]["Ek"]
+            pb = 1 - b.attrs["bulk"]["T"] / b.attrs["bulk"]["Ek"]
             add(1, "Gamma<1: the bed moves with the floor; Gamma>1 at low f: thrown as a whole", e,
                 ca > 0.5 and cb > 0.5,
-                f"coherent fraction 1-T_local/Ek = {ca:.2f} (2 mm, 10 Hz); 1-T/Ek = {cb:.2f} (5 mm, 10 Hz)")
+                f"coherent fraction 1-T_local/Ek = {ca:.2f} (2 mm, 10 Hz, Gamma=0.8), {cb:.2f} "
+                f"(5 mm, 10 Hz, Gamma=2.0; of which phase-locked 1-T/Ek = {pb:.2f})")
         c = get(0.002, 100.0, e)
         if c is not None:
             ax = float(np.nansum(c["Ekx"] * c["n"]) / np.nansum(c["n"]))
