@@ -12,8 +12,8 @@ the last rebuild (checked on the exact next drift, at a step boundary).  A rebui
    (``start``, ``nbr``);
 4. carries the tangential history of every old entry to the new entry of the same pair
    (the history lives per list entry, so no search happens in the force loop);
-5. splits the rows into chunks with equal numbers of entries (the force loop's unit of
-   parallel work).
+5. splits the rows into chunks of equal estimated work, entries plus contacts weighted
+   by their cost (the force loop's unit of parallel work).
 
 Capacity is fixed; when the new list does not fit the rebuild returns the needed size
 without touching the old list, and the caller grows the arrays and retries the same
@@ -34,6 +34,7 @@ R_, M_, IM_, II_ = 0, 1, 2, 3
 NPC = 4             # pc: radius, mass, 1/m, 1/I
 NPH = 10            # ph: floor delta(3), floor S_t, lid delta(3), lid S_t, floor G, lid G
 NH = 5              # per entry history: delta(3), S_t, G (ledger term, see contact.py)
+CONTACT_COST = 12.0  # work of a contact in the force loop, in distance checks (chunking)
 
 
 def grid_shape(box, periodic, cell):
@@ -231,13 +232,45 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
             rb, mb = pc[b, R_], pc[b, M_]
             pair_srr[k] = math.sqrt(ra * rb / (ra + rb))
             pair_smm[k] = math.sqrt(ma * mb / (ma + mb))
-    # 7. chunks with equal work (entries + 1 per row)
+    # 7. chunks with equal work: per row 1 + its entries + CONTACT_COST per entry in
+    # contact now (a contact costs several times a distance check, and contacts crowd
+    # where the bed is compressed: equal entries left one chunk with 10x the contacts of
+    # the other in the thrown paper bed).  The bounds depend on the state only, not on
+    # the thread count.
     nch = chunk_bounds.shape[0] - 1
-    total = cnt + n
+    wsum = 0.0
+    for a in range(n):
+        ra = pc[a, R_]
+        w = 1.0 + (start[a + 1] - start[a])
+        for k in range(start[a], start[a + 1]):
+            b = nbr[k]
+            dx = pa[a, 0] - pa[b, 0]
+            dy = pa[a, 1] - pa[b, 1]
+            dz = pa[a, 2] - pa[b, 2]
+            if periodic[0]:
+                if dx > hx:
+                    dx -= lx
+                elif dx < -hx:
+                    dx += lx
+            if periodic[1]:
+                if dy > hy:
+                    dy -= ly
+                elif dy < -hy:
+                    dy += ly
+            if periodic[2]:
+                if dz > hz:
+                    dz -= lz
+                elif dz < -hz:
+                    dz += lz
+            rs = ra + pc[b, R_]
+            if dx * dx + dy * dy + dz * dz < rs * rs:
+                w += CONTACT_COST
+        wsum += w
+        tmp[a, 0] = wsum
     chunk_bounds[0] = 0
     c = 1
     for a in range(n):
-        while c < nch and (start[a + 1] + a + 1) * nch >= c * total:
+        while c < nch and tmp[a, 0] * nch >= c * wsum:
             chunk_bounds[c] = a + 1
             c += 1
     while c <= nch:

@@ -89,7 +89,8 @@ def main(argv: list[str] | None = None) -> int:
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="short runs, no settling timing")
     ap.add_argument("--duration", type=float, default=None,
-                    help="simulated seconds timed per case (default 0.05; --quick 0.01)")
+                    help="simulated seconds timed per case (default 0.05; --quick 0.01); "
+                         "at dt < 1e-5 a tenth of it, rounded to whole drive periods (>= 1)")
     ap.add_argument("--repeat", type=int, default=None, help="timed repeats, best kept")
     ap.add_argument("--dts", default="1e-5,1e-6", help="time steps [s], comma separated")
     ap.add_argument("--threads", default="1,2", help="thread counts, comma separated")
@@ -107,8 +108,14 @@ def main(argv: list[str] | None = None) -> int:
     rates = {}
     for dt in dts:
         for th in ths:
-            # at dt = 1e-6 time a tenth of the simulated span (same number of steps order)
+            # at dt = 1e-6 a tenth of the simulated span (same order of steps), but never
+            # less than one drive period: the work per step follows the number of live
+            # contacts, which swings 1000-2700 through each 10 ms period (the bed is thrown
+            # at Gamma = 40), so windows must cover whole periods (a 1 ms window right after
+            # the warm-up sits in the dense phase and ran 30% slower per step)
+            period = 1.0 / 100.0
             span = dur if dt >= 1e-5 else dur / 10
+            span = max(1, round(span / period)) * period
             # the same physical window for every step: after the floor's start-up jolt
             warm = 0.005 if args.quick else 0.02
             r, wps, wall, steps, rel, reb = _case(dt, th, span, warmup=warm, repeat=rep)
