@@ -23,7 +23,7 @@ __all__ = ["quick", "main"]
 
 
 def quick(out="studies_out/quick", engine="softdem", amplitude=0.001, frequency=100.0,
-          duration=1.0, transient=0.5, progress=True):
+          duration=0.6, transient=0.4, progress=True):
     """Run the quick study; returns ``(profile table, kinetic table or None)``."""
     out = Path(out)
     bed = PaperBed(amplitude=amplitude, frequency=frequency)
@@ -54,8 +54,8 @@ def main(argv=None) -> int:
     p.add_argument("--engine", default="softdem", choices=["softdem", "ed_bed"])
     p.add_argument("--amplitude", type=float, default=0.001, help="A [m]")
     p.add_argument("--frequency", type=float, default=100.0, help="f [Hz]")
-    p.add_argument("--duration", type=float, default=1.0, help="statistics window [s]")
-    p.add_argument("--transient", type=float, default=0.5, help="transient [s]")
+    p.add_argument("--duration", type=float, default=0.6, help="statistics window [s]")
+    p.add_argument("--transient", type=float, default=0.4, help="transient [s]")
     a = p.parse_args(argv)
     table, kin = quick(a.out, a.engine, a.amplitude, a.frequency, a.duration, a.transient)
     with pd.option_context("display.max_rows", 200, "display.width", 200, "display.max_columns", 20,
