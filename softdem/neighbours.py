@@ -43,17 +43,21 @@ def grid_shape(box, periodic, cell):
 
 
 @njit
+def _cell_index(q, L, n, periodic):
+    k = int(math.floor(q / L * n))
+    if k < 0:
+        k = 0 if not periodic else k % n
+    if k >= n:
+        k = n - 1 if not periodic else k % n
+    return k
+
+
+@njit
 def _cell_of(x, y, z, box, ncell, periodic):
-    c = np.empty(3, np.int64)
-    for a, q in enumerate((x, y, z)):
-        n = ncell[a]
-        k = int(math.floor(q / box[a] * n))
-        if k < 0:
-            k = 0 if not periodic[a] else k % n
-        if k >= n:
-            k = n - 1 if not periodic[a] else k % n
-        c[a] = k
-    return c
+    """Cell (ix, iy, iz) of a point (a tuple: no allocation per particle)."""
+    return (_cell_index(x, box[0], ncell[0], periodic[0]),
+            _cell_index(y, box[1], ncell[1], periodic[1]),
+            _cell_index(z, box[2], ncell[2], periodic[2]))
 
 
 @njit
