@@ -3,8 +3,9 @@
 Each sphere i holds exactly one scheduled event (time ``evt[i]``, kind, partner, and the
 partner's collision counter when it was predicted). Leaf ``P + i`` of ``tree`` stands for sphere i;
 each internal node holds the index of the sphere with the earlier event of its two children, so
-the root ``tree[1]`` is the next event. Replacing a sphere's event walks one leaf-to-root path:
-O(log N). Stale events are not searched for and removed: an event with partner j is invalid when
+the root ``tree[1]`` is the next event. Replacing a sphere's event walks its leaf-to-root path,
+O(log N), and stops at the first node whose winner is unchanged and is not that sphere (nothing
+above it can change). Stale events are not searched for and removed: an event with partner j is invalid when
 ``cnt[j]`` (j's number of velocity changes) no longer equals the counter stored with it, and is
 then simply re-predicted when it reaches the root (the scheme of Marin, Risso & Cordero,
 J. Comput. Phys. 109, 306, 1993, with per-particle counters as in DynamO).
@@ -49,10 +50,10 @@ def tree_update(tree, evt, i, p):
     while k >= 1:
         a = tree[2 * k]
         b = tree[2 * k + 1]
-        if b < 0 or (a >= 0 and evt[a] <= evt[b]):
-            tree[k] = a
-        else:
-            tree[k] = b
+        w = a if (b < 0 or (a >= 0 and evt[a] <= evt[b])) else b
+        if w == tree[k] and w != i:
+            return  # the same winner here, and not i: nothing above changes
+        tree[k] = w
         k >>= 1
 
 
