@@ -154,6 +154,10 @@ class Scene:
     floor (``Floor``) or None; lid: height [m] of a fixed plane (its collisions use the floor's
     restitution and friction, elastic without a floor) or None; youngs_modulus [Pa] and
     poisson_ratio only set the default t_c of the TC rule (Hertz contact duration).
+
+    Walton's rule caps the tangential restitution at beta0: with the default beta0 = -1 the
+    tangential impulse is zero whatever mu (smooth spheres), so friction > 0 acts only together
+    with tangential_restitution > -1 (likewise ``Floor.friction`` with its own beta0).
     """
 
     radius: Sequence[float]
