@@ -11,7 +11,16 @@
 3. Peak resident memory of the process.
 
 Figures on a shared machine are noisy: each elastic case is timed ``--repeat`` times and the
-best is kept.
+best is kept. With the load of other jobs on the 2 cores here, the same build measures 1.9-2.6e5
+collisions per CPU second from one run to the next: compare builds by alternating them.
+
+Where the time goes (kernels timed alone on borrowed arrays, N = 1000): a full 27-cell scan costs
+290 ns at packing 0.1 (5.5 neighbours; about 200 ns of it is walking 27 mostly empty cells) and
+1.1-1.2 us at 0.4 (27 neighbours, about 35 ns each: a linked-list walk over scattered X, V, TP,
+R, RIDE); a cell-crossing time 12-27 ns; a calendar update 35-75 ns. Per collision the loop
+does about 2.3 full scans and, at 0.1, 2.8 cell crossings (9-cell scans). What is left to gain
+is in the data layout (positions and velocities copied into per-cell contiguous slots), not in
+the arithmetic: skipping the riding and gravity terms for bulk scenes changed nothing measurable.
 """
 from __future__ import annotations
 
