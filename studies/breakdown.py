@@ -176,12 +176,15 @@ def agreement(profiles: dict) -> pd.DataFrame:
             continue
         nb = min(len(a), len(b))
         a, b = a.iloc[:nb], b.iloc[:nb]
-        mask = (a["eta"] >= 0.1 * a["eta"].max()).to_numpy()
-        row = {"A": A, "f": f, "Gamma": (2 * np.pi * f) ** 2 * A / 9.81}
+        bed = PaperBed(amplitude=A, frequency=f)
+        mask = bed_mask(a, bed) & bed_mask(b, bed)
+        row = {"A": A, "f": f, "Gamma": bed.Gamma}
         for q in ("Ek", "T", "T_local", "eta"):
-            x, y = a[q].to_numpy(float)[mask], b[q].to_numpy(float)[mask]
+            x, y = a[q].to_numpy(float), b[q].to_numpy(float)
+            ok = mask & np.isfinite(x) & np.isfinite(y)
+            x, y = x[ok], y[ok]
             row[f"diff_{q}"] = float(np.linalg.norm(y - x) / np.linalg.norm(x))
-            se = np.hypot(a[q + "_se"].to_numpy(float)[mask], b[q + "_se"].to_numpy(float)[mask])
+            se = np.hypot(a[q + "_se"].to_numpy(float)[ok], b[q + "_se"].to_numpy(float)[ok])
             row[f"within_2se_{q}"] = float(np.mean(np.abs(y - x) <= 2 * se))
         rows.append(row)
     return pd.DataFrame(rows)
