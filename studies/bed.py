@@ -6,6 +6,10 @@ d = 12 mm, rho = 1000 kg/m^3, E = 1e8 Pa, nu = 0.25, G = 1e8 Pa (as printed; E a
 4e7 Pa for an isotropic solid), e_p = 0.25, mu_pp = 0.9, box 80 x 80 x 1000 mm periodic in x
 and y, floor s(t) = A sin(2 pi f t) (eq. 1). The floor is read as elastic and frictionless
 (e_w = 1, mu_w = 0: the text and eq. 23), with the table's literal e_w = 0 as a variant.
+
+ed_bed's rough spheres (Walton) need a tangential restitution beta0 besides mu; the paper has
+none, so ``tangential_restitution = -1`` (smooth hard spheres) is the default and a rough hard
+bed (e.g. beta0 = 0.4) is a variant a study sets.
 """
 from __future__ import annotations
 
@@ -43,6 +47,7 @@ class PaperBed:
     friction: float = 0.9             # particle-particle
     floor_restitution: float = 1.0    # e_w (table 1 prints 0: the variant)
     floor_friction: float = 0.0
+    tangential_restitution: float = -1.0  # ed_bed's Walton beta0 (-1: smooth, mu has no effect)
     box: tuple = (0.08, 0.08, 1.0)    # Lx, Ly, Lz [m]
     gravity: float = 9.81             # [m/s^2]
     phase: float = 0.0                # phi0 [rad]
@@ -129,6 +134,7 @@ class PaperBed:
                              restitution=self.floor_restitution, friction=self.floor_friction)
         return ed_bed.Scene(radius=np.full(self.n, self.radius), density=self.density,
                             restitution=self.restitution, friction=self.friction,
+                            tangential_restitution=self.tangential_restitution,
                             box=ed_bed.Box(*self.box, periodic=(True, True, False)),
                             gravity=self.gravity, floor=floor,
                             youngs_modulus=self.youngs_modulus, poisson_ratio=self.poisson_ratio)
