@@ -10,7 +10,12 @@ and the same for the spins when some friction is nonzero.  The velocity-dependen
 second order for the elastic forces, first order in the damping force, but stable up to
 c dt / m < 2 (a predicted v_{k+1} = v_h + (dt/2) a_k would make the damping second order
 but halves that limit, and the rotational damping of a sphere with many frictional
-contacts, the paper's bed with G = 1e8, then goes unstable at dt = 0.2 t_R).
+contacts, the paper's bed with G = 1e8, then goes unstable at dt = 0.2 t_R).  The limit
+in full, omega dt < 2 (sqrt(1 + zeta^2) - zeta), and the modes that reach it first (the
+co-rotating tangential ones, whose damping ratio is sqrt(3.5 k) times the nominal one) are
+in ``contact.damped_step_limit`` and ``contact.damping_time_step``; the default step obeys
+them (at e = 0.01 it is 0.128 t_R; at 0.2 t_R a thrown bed's contacts chattered and its
+ledger residual was 4.3e-2 of the energy that flowed).
 
 The energy ledger uses an exact identity of this scheme: the kinetic energy a force F_k
 applied at step k adds is dt F_k . v_k (its two half kicks), so the work of every
@@ -21,7 +26,8 @@ read (the first and last steps carry half weight).  Discrete amounts (the spring
 bookings of ``contact.hertz_mindlin``) are added as they occur.  What remains in the
 residual is the integrator's error on the elastic energy, O(dt^2).
 
-Parallelism: the force loop runs over ``chunks`` (contiguous row ranges with equal work),
+Parallelism: the force loop runs over ``chunks`` (contiguous row ranges with equal
+estimated work: entries plus contacts weighted by their cost, ``neighbours.rebuild``),
 each writing its own force buffer and ledger partials, summed afterwards in a fixed
 order, so there is no race and the arithmetic does not depend on the thread count.  The
 serial and the parallel driver are the same code but for ``range`` / ``prange``.

@@ -445,7 +445,7 @@ class Simulation:
         """Write the full state (``.npz``, atomic) so that ``Simulation.load`` continues
         bit-identically (same ``chunks``)."""
         meta = dict(format=_FORMAT, scene=self.scene.to_dict(), options=self.options.to_dict(),
-                    t_origin=self.t_origin, held_initial=self.held_initial,
+                    dt=self.dt, t_origin=self.t_origin, held_initial=self.held_initial,
                     pot0=self._pot0, kin0=self._kin0)
         arrays = {k: getattr(self, k) for k in _DYN}
         _atomic_savez(path, meta=np.array(json.dumps(meta)), radius=self.scene.radius,
@@ -465,6 +465,11 @@ class Simulation:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 self._setup(scene, opts)
+            # the step the run was made with (a default may have changed since: checkpoints
+            # written before the damping bound entered the default had 0.2 t_R)
+            dt = meta.get("dt", 0.2 * scene.rayleigh_time() if opts.dt is None else opts.dt)
+            self.dt = float(dt)
+            self.prm[K.P_DT] = self.dt
             cap = d["nbr"].shape[0]
             if cap != self.nbr.shape[0]:
                 self._alloc_list(cap)

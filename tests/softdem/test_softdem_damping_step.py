@@ -86,3 +86,16 @@ def test_heavily_damped_column_ledger_at_default_dt():
     # 1e-3 holds from half the default step; assert 2.5e-3 at the default and second order
     assert abs(r1) < 2.5e-3
     assert abs(r2) < abs(r1) / 3
+
+
+def test_checkpoint_keeps_the_step(tmp_path):
+    # the resolved step is saved with the checkpoint (a default may change between versions)
+    sc, st = thrown_column(8)
+    a = softdem.Simulation(sc, st)
+    a.advance_to(0.01)
+    a.save(tmp_path / "c.npz")
+    a.advance_to(0.02)
+    b = softdem.Simulation.load(tmp_path / "c.npz")
+    assert b.dt == a.dt
+    b.advance_to(0.02)
+    assert np.array_equal(a.sample().x, b.sample().x) and a.ledger == b.ledger
