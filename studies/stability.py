@@ -153,6 +153,11 @@ def stability(engines=("softdem", "ed_bed"), full=False, t_sim=None, wall_bound=
         from tqdm.auto import tqdm
         bar = tqdm(total=len(cases), desc="stability", unit="case", leave=False)
     try:
+        # compile (or load) each engine's kernels in the worker first, so that the first
+        # timed case of an engine does not carry the JIT's cost in its wall time
+        for e in engines:
+            pool.submit(stability_case, dict(BASE, n=1, varied="warm-up", value=0, engine=e,
+                                             t_sim=1e-3, wall_bound=wall_bound)).result()
         for c in cases:
             fut = pool.submit(stability_case, c)
             t0 = time.perf_counter()
