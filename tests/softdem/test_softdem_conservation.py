@@ -181,9 +181,13 @@ def test_ledger_residual_second_order_with_friction(seed, n, E, nu, e, mu, ef, m
     term G (see softdem.contact), without which stick-slip transitions would leave a
     first-order residual (measured before the fix: 2x per halving)."""
     res, flow = residuals(seed, n, E, nu, e, mu, ef, muf, A, f, v)
+    # measured over 25 random cases of this strategy at 0.2 t_R: median 1.1e-3, largest
+    # 4.9e-3 (n = 10, e = 0.76), each falling 4.2-4.3x per halving (Verlet's error on the
+    # impacts' elastic energy, not the damping bound: those cases have e > 0.4); so 6e-3
+    # at the default step, 1.5e-3 at half of it
     if min(e, ef) < 1.0:
-        assert res[0] < 4e-3 * flow
-        assert res[1] < 1e-3 * flow
+        assert res[0] < 6e-3 * flow
+        assert res[1] < 1.5e-3 * flow
     assert res[2] <= res[0] / 8 + 1e-8 * flow
 
 
