@@ -18,7 +18,7 @@ from functools import cached_property
 
 import numpy as np
 
-__all__ = ["PaperBed", "PAPER_CASES"]
+__all__ = ["PaperBed", "PAPER_CASES", "distinct_cases"]
 
 #: (A [m], f [Hz]) of the paper's figures 3-5 (PAPER_NOTES.md)
 PAPER_CASES = {
@@ -26,6 +26,11 @@ PAPER_CASES = {
     "fig4": [(0.002, 10.0), (0.002, 20.0), (0.002, 100.0)],
     "fig5": [(0.001, 10.0), (0.001, 20.0), (0.001, 70.0), (0.001, 100.0)],
 }
+
+
+def distinct_cases(groups: dict) -> list:
+    """The (A, f) cases of a dict of case lists, each once, in first-seen order."""
+    return list(dict.fromkeys(c for cases in groups.values() for c in cases))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .bed import PAPER_CASES, PaperBed
+from .bed import PAPER_CASES, PaperBed, distinct_cases
 from .cache import CaseCache, sweep, versions
 from .cli import executor_from, study_parser
 from .measurement import profile_case, profile_config
@@ -65,13 +65,7 @@ def grid_cases(n_gamma=6, freqs=(10.0, 20.0, 30.0, 50.0, 70.0, 100.0), gamma_ran
 
 
 def paper_cases():
-    seen, out = set(), []
-    for cases in PAPER_CASES.values():
-        for c in cases:
-            if c not in seen:
-                seen.add(c)
-                out.append(c)
-    return out
+    return distinct_cases(PAPER_CASES)
 
 
 def classify(z, q, n):

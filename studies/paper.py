@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .bed import PaperBed
+from .bed import PaperBed, distinct_cases
 from .breakdown import SWEEP_OPTIONS, bed_mask, wall_bound, classify, closure_sets, kinetic_profiles, l2_error
 from .cache import CaseCache, sweep, versions
 from .cli import executor_from, study_parser
@@ -65,13 +65,7 @@ def tracer_case(config: dict) -> pd.DataFrame:
 
 
 def _cases():
-    seen, out = set(), []
-    for cases in FIGURES.values():
-        for c in cases:
-            if c not in seen:
-                seen.add(c)
-                out.append(c)
-    return out
+    return distinct_cases(FIGURES)
 
 
 def paper(engines=("softdem", "ed_bed"), duration=6.0, transient=1.0, out="studies_out/paper",
