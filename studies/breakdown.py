@@ -221,36 +221,41 @@ def breakdown(cases, engines=ENGINES, duration=2.0, transient=1.0, out="studies_
 
 
 def plot_map(table, path):
-    """Kinetic error over (Gamma, S) for each closure set, the paper's cases marked, the 20% line."""
+    """Kinetic error over (Gamma, S): a row per particle engine, a column per closure set, the
+    paper's cases ringed, the 20% contour where the error crosses it."""
     from .figures import plt, save_figure
     cols = [c for c in table.columns if c.startswith("err_T[")]
-    if not cols:
+    engines = [e for e in ENGINES if e in set(table["engine"])]
+    if not cols or not engines:
         raise ValueError("no kinetic errors to map")
-    fig, axes = plt.subplots(1, len(cols), figsize=(5 * len(cols), 4.2), squeeze=False)
+    fig, axes = plt.subplots(len(engines), len(cols), figsize=(4.2 * len(cols), 3.8 * len(engines)),
+                             squeeze=False, constrained_layout=True)
     paper = set(paper_cases())
-    for ax, c in zip(axes[0], cols):
-        t = table[np.isfinite(table[c].astype(float))]
-        if len(t) == 0:
-            ax.set_title(f"{c}: no converged profile")
-            continue
-        sc = ax.scatter(t["Gamma"], t["S"], c=np.log10(t[c].astype(float)), cmap="viridis",
-                        marker="o", s=40)
-        fig.colorbar(sc, ax=ax, label="log10 relative L2 error of T")
-        mark = t[[(a, f) in paper for a, f in zip(t["A"], t["f"])]]
-        ax.scatter(mark["Gamma"], mark["S"], facecolors="none", edgecolors="r", s=120,
-                   label="paper's cases")
-        if len(t) >= 6 and t[c].min() < 0.2 < t[c].max():
-            try:
-                ax.tricontour(np.log10(t["Gamma"]), np.log10(t["S"]), t[c].astype(float),
-                              levels=[0.2], colors="r")
-            except (ValueError, RuntimeError):
-                pass
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        ax.set_xlabel("Gamma = A w^2 / g")
-        ax.set_ylabel("S = (A w)^2 / (g d)")
-        ax.set_title(c)
-        ax.legend(fontsize=7)
+    sc = None
+    for i, engine in enumerate(engines):
+        for ax, c in zip(axes[i], cols):
+            t = table[(table["engine"] == engine) & np.isfinite(table[c].astype(float))]
+            ax.set_xscale("log")
+            ax.set_yscale("log")
+            ax.set_title(f"{engine}: {c}", fontsize=9)
+            if len(t) == 0:
+                continue
+            err = t[c].astype(float).clip(lower=1e-3)
+            sc = ax.scatter(t["Gamma"], t["S"], c=np.log10(err), cmap="viridis", vmin=-1.5,
+                            vmax=2.0, s=40)
+            mark = t[[(a, f) in paper for a, f in zip(t["A"], t["f"])]]
+            ax.scatter(mark["Gamma"], mark["S"], facecolors="none", edgecolors="r", s=120,
+                       label="paper's cases")
+            if len(t) >= 6 and err.min() < 0.2 < err.max():
+                try:
+                    ax.tricontour(t["Gamma"], t["S"], err, levels=[0.2], colors="r")
+                except (ValueError, RuntimeError):
+                    pass
+            ax.set_xlabel("Gamma = A w^2 / g")
+            ax.set_ylabel("S = (A w)^2 / (g d)")
+            ax.legend(fontsize=7)
+    if sc is not None:
+        fig.colorbar(sc, ax=axes, label="log10 relative L2 error of kinetic T (-0.7: 20%)")
     return save_figure(fig, path)
 
 
