@@ -37,3 +37,14 @@ def test_grid_spans_the_requested_gamma():
     g = [PaperBed(amplitude=A, frequency=f).Gamma for A, f in cases]
     assert len(cases) >= 36
     assert min(g) == pytest.approx(0.3, rel=1e-9) and max(g) == pytest.approx(80, rel=1e-9)
+
+
+def test_map_figure_is_written(tmp_path):
+    import pandas as pd
+    from studies.breakdown import plot_map
+    rows = [{"A": A, "f": f, "engine": e, "Gamma": PaperBed(amplitude=A, frequency=f).Gamma,
+             "S": PaperBed(amplitude=A, frequency=f).S, "err_T[dense]": err}
+            for (A, f), err in zip(grid_cases(n_gamma=3, freqs=(20.0, 100.0)), [0.05, 0.1, 0.3, 0.5, 1, 2])
+            for e in ("softdem", "ed_bed")]
+    path = plot_map(pd.DataFrame(rows), tmp_path / "map.png")
+    assert path.stat().st_size > 10_000 and path.read_bytes()[:4] == b"\x89PNG"
