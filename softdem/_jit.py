@@ -13,6 +13,9 @@ FLAGS = dict(cache=True, fastmath=False, error_model="numpy", nogil=True)
 njit = numba.njit(**FLAGS)
 """Decorator for serial kernels and helpers."""
 
+njit_inline = numba.njit(inline="always", **FLAGS)
+"""Decorator for small helpers of the inner loops, inlined into their callers' IR."""
+
 njit_parallel = numba.njit(parallel=True, **FLAGS)
 """Decorator for the (single) parallel driver; its loops are ``prange`` over chunks."""
 

@@ -25,7 +25,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import njit, njit_inline
 
 # column layout of the particle arrays (see simulation.py)
 X, V, W, F, T = 0, 3, 6, 9, 12
@@ -58,6 +58,27 @@ def _cell_of(x, y, z, box, ncell, periodic):
     return (_cell_index(x, box[0], ncell[0], periodic[0]),
             _cell_index(y, box[1], ncell[1], periodic[1]),
             _cell_index(z, box[2], ncell[2], periodic[2]))
+
+
+@njit_inline
+def _min_image(dx, dy, dz, periodic, hx, hy, hz, lx, ly, lz):
+    """Minimum image of a separation on the periodic axes (h = half the box length)."""
+    if periodic[0]:
+        if dx > hx:
+            dx -= lx
+        elif dx < -hx:
+            dx += lx
+    if periodic[1]:
+        if dy > hy:
+            dy -= ly
+        elif dy < -hy:
+            dy += ly
+    if periodic[2]:
+        if dz > hz:
+            dz -= lz
+        elif dz < -hz:
+            dz += lz
+    return dx, dy, dz
 
 
 @njit
@@ -150,21 +171,7 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
                         dx = xa - pa[ib, 0]
                         dy = ya - pa[ib, 1]
                         dz = za - pa[ib, 2]
-                        if periodic[0]:
-                            if dx > hx:
-                                dx -= lx
-                            elif dx < -hx:
-                                dx += lx
-                        if periodic[1]:
-                            if dy > hy:
-                                dy -= ly
-                            elif dy < -hy:
-                                dy += ly
-                        if periodic[2]:
-                            if dz > hz:
-                                dz -= lz
-                            elif dz < -hz:
-                                dz += lz
+                        dx, dy, dz = _min_image(dx, dy, dz, periodic, hx, hy, hz, lx, ly, lz)
                         rc = ra + pc[ib, R_] + skin
                         if dx * dx + dy * dy + dz * dz < rc * rc:
                             if cnt < cap:
@@ -251,21 +258,7 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
             dx = pa[a, 0] - pa[b, 0]
             dy = pa[a, 1] - pa[b, 1]
             dz = pa[a, 2] - pa[b, 2]
-            if periodic[0]:
-                if dx > hx:
-                    dx -= lx
-                elif dx < -hx:
-                    dx += lx
-            if periodic[1]:
-                if dy > hy:
-                    dy -= ly
-                elif dy < -hy:
-                    dy += ly
-            if periodic[2]:
-                if dz > hz:
-                    dz -= lz
-                elif dz < -hz:
-                    dz += lz
+            dx, dy, dz = _min_image(dx, dy, dz, periodic, hx, hy, hz, lx, ly, lz)
             rs = ra + pc[b, R_]
             if dx * dx + dy * dy + dz * dz < rs * rs:
                 w += CONTACT_COST
