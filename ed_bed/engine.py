@@ -171,6 +171,33 @@ def unlink(i, CELL, HEAD, NXT, PRV):
         PRV[q] = p
 
 
+@njit(inline="always")
+def wrap_cell(c, nc, per, length):
+    """Neighbour cell index c on an axis of nc cells: (index in the grid, image shift, whether
+    it exists). On a periodic axis an index past an edge is wrapped and the partner taken at its
+    image (shift of one box length)."""
+    s = 0.0
+    ok = True
+    if per:
+        if c < 0:
+            c += nc
+            s = -length
+        elif c >= nc:
+            c -= nc
+            s = length
+    elif c < 0 or c >= nc:
+        ok = False
+    return c, s, ok
+
+
+@njit(inline="always")
+def min_image(d, k, GF, GI):
+    """Separation d along axis k at its minimum image (unchanged on an open axis)."""
+    if GI[3 + k]:
+        d -= GF[k] * np.round(d / GF[k])
+    return d
+
+
 @njit
 def pair_time_linear(dx, dy, dz, ux, uy, uz, sig):
     """Time until |dr + du tau| = sig, approaching; inf if never. 0 if touching and approaching."""
@@ -337,44 +364,20 @@ def scan_pairs(i, t, o0, o1, o2, lone, tmax, X, V, TP, RIDE, R, CNT, CC, HEAD, N
     for ox in range(-1, 2):
         if lone == 0 and ox != o0:
             continue
-        cx = CC[i, 0] + ox
-        sx = 0.0
-        if GI[3]:
-            if cx < 0:
-                cx += ncx
-                sx = -GF[0]
-            elif cx >= ncx:
-                cx -= ncx
-                sx = GF[0]
-        elif cx < 0 or cx >= ncx:
+        cx, sx, ok = wrap_cell(CC[i, 0] + ox, ncx, GI[3], GF[0])
+        if not ok:
             continue
         for oy in range(-1, 2):
             if lone == 1 and oy != o1:
                 continue
-            cy = CC[i, 1] + oy
-            sy = 0.0
-            if GI[4]:
-                if cy < 0:
-                    cy += ncy
-                    sy = -GF[1]
-                elif cy >= ncy:
-                    cy -= ncy
-                    sy = GF[1]
-            elif cy < 0 or cy >= ncy:
+            cy, sy, ok = wrap_cell(CC[i, 1] + oy, ncy, GI[4], GF[1])
+            if not ok:
                 continue
             for oz in range(-1, 2):
                 if lone == 2 and oz != o2:
                     continue
-                cz = CC[i, 2] + oz
-                sz = 0.0
-                if GI[5]:
-                    if cz < 0:
-                        cz += ncz
-                        sz = -GF[2]
-                    elif cz >= ncz:
-                        cz -= ncz
-                        sz = GF[2]
-                elif cz < 0 or cz >= ncz:
+                cz, sz, ok = wrap_cell(CC[i, 2] + oz, ncz, GI[5], GF[2])
+                if not ok:
                     continue
                 j = HEAD[(cx * ncy + cy) * ncz + cz]
                 while j >= 0:
@@ -444,41 +447,17 @@ def scan_free(i, t, o0, o1, o2, lone, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp,
     az0 = -1 if lone != 2 else o2
     az1 = 2 if lone != 2 else o2 + 1
     for ox in range(ax0, ax1):
-        cx = CC[i, 0] + ox
-        sx = 0.0
-        if GI[3]:
-            if cx < 0:
-                cx += ncx
-                sx = -GF[0]
-            elif cx >= ncx:
-                cx -= ncx
-                sx = GF[0]
-        elif cx < 0 or cx >= ncx:
+        cx, sx, ok = wrap_cell(CC[i, 0] + ox, ncx, GI[3], GF[0])
+        if not ok:
             continue
         for oy in range(ay0, ay1):
-            cy = CC[i, 1] + oy
-            sy = 0.0
-            if GI[4]:
-                if cy < 0:
-                    cy += ncy
-                    sy = -GF[1]
-                elif cy >= ncy:
-                    cy -= ncy
-                    sy = GF[1]
-            elif cy < 0 or cy >= ncy:
+            cy, sy, ok = wrap_cell(CC[i, 1] + oy, ncy, GI[4], GF[1])
+            if not ok:
                 continue
             base = (cx * ncy + cy) * ncz
             for oz in range(az0, az1):
-                cz = CC[i, 2] + oz
-                sz = 0.0
-                if GI[5]:
-                    if cz < 0:
-                        cz += ncz
-                        sz = -GF[2]
-                    elif cz >= ncz:
-                        cz -= ncz
-                        sz = GF[2]
-                elif cz < 0 or cz >= ncz:
+                cz, sz, ok = wrap_cell(CC[i, 2] + oz, ncz, GI[5], GF[2])
+                if not ok:
                     continue
                 j = HEAD[base + cz]
                 while j >= 0:
@@ -641,12 +620,9 @@ def _overlap_check(i, t, X, V, TP, RIDE, R, CC, HEAD, NXT, fp, GF, GI, diag):
                         d0 = xi - xj
                         d1 = yi - yj
                         d2 = zi - zj
-                        if GI[3]:
-                            d0 -= GF[0] * np.round(d0 / GF[0])
-                        if GI[4]:
-                            d1 -= GF[1] * np.round(d1 / GF[1])
-                        if GI[5]:
-                            d2 -= GF[2] * np.round(d2 / GF[2])
+                        d0 = min_image(d0, 0, GF, GI)
+                        d1 = min_image(d1, 1, GF, GI)
+                        d2 = min_image(d2, 2, GF, GI)
                         s = R[i] + R[j]
                         ov = 1.0 - math.sqrt(d0 * d0 + d1 * d1 + d2 * d2) / s
                         if ov > worst:

@@ -30,7 +30,7 @@ from .engine import (C_TRACE, C_TRACE_LOST, C_CELL, C_EVENTS, C_FLOOR, C_LID, C_
                      F_PHI, F_STIME, F_STORM, F_TC, F_VSTICK, F_W, I_CHECK, I_LAW, I_N, I_NBINS, I_P,
                      I_ROUGH, I_WINDOW, K_CELL, K_FLOOR, K_LID, K_PAIR, K_RECHECK, K_TAKEOFF,
                      L_FLOOR, L_LID, L_PFN, L_PFT, L_PPN, L_PPT, L_VIR, _book_height, _overlap_check,
-                     advance, cell_coord, link, pos_at, predict, predict_cross, unlink)
+                     advance, cell_coord, link, min_image, pos_at, predict, predict_cross, unlink)
 from .floor_events import floor_acc, floor_pos, floor_vel
 from .rules import collide_held, collide_pair, collide_wall, restitution
 
@@ -197,12 +197,9 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             dx = X[i, 0] - X[j, 0]
             dy = X[i, 1] - X[j, 1]
             dz = X[i, 2] - X[j, 2]
-            if GI[3]:
-                dx -= GF[0] * np.round(dx / GF[0])
-            if GI[4]:
-                dy -= GF[1] * np.round(dy / GF[1])
-            if GI[5]:
-                dz -= GF[2] * np.round(dz / GF[2])
+            dx = min_image(dx, 0, GF, GI)
+            dy = min_image(dy, 1, GF, GI)
+            dz = min_image(dz, 2, GF, GI)
             d = math.sqrt(dx * dx + dy * dy + dz * dz)
             nx = dx / d
             ny = dy / d
