@@ -555,8 +555,51 @@ def _need_rebuild(dmax, skin):
     return m > (0.5 * skin) ** 2
 
 
+@njit
+def _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start, n_nbr,
+                    n_hist, perm, inv, cell, cstart, tmp, bounds, dmax, box, periodic, ncell,
+                    prm, counters):
+    """Rebuild the list when a particle may have crossed half the skin; returns 0, or the
+    capacity the list needs (then nothing is counted and dmax is kept)."""
+    if _need_rebuild(dmax, prm[P_SKIN]):
+        need = rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, prm[P_SKIN],
+                       start, nbr, hist, esrr, esmm, n_start, n_nbr, n_hist, perm,
+                       inv, cell, cstart, tmp, bounds)
+        if need > 0:
+            return need
+        counters[1] += 1
+        for c in range(dmax.shape[0]):
+            dmax[c] = 0.0
+    return 0
+
+
+@njit
+def _floor_step(prm, iprm, counters, dt):
+    """Floor position and velocity at the step's end, and its velocity at the half step."""
+    t = prm[P_T0] + counters[0] * dt
+    zf, vf = _floor_at(prm, iprm, t)
+    zfh, vfh = _floor_at(prm, iprm, t - 0.5 * dt)
+    return zf, vf, vfh
+
+
+@njit
+def _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out):
+    """Book the step, advance the counters and check it; returns (status, stop)."""
+    _book(acc, acc2, led, plast, dt)
+    if more:
+        counters[0] += 1
+    else:
+        counters[2] = 0
+    st = _check_diag(diag, bad, out)
+    if st != OK or not more:
+        out[0] = done
+        return st, True
+    return OK, False
+
+
 # The two drivers below are identical but for range / prange (numba compiles a prange
-# as a range when parallel=False, but one dispatcher cannot cache both variants).
+# as a range when parallel=False, but one dispatcher cannot cache both variants); what
+# is not a chunk loop is in the helpers above.
 # counters = [steps, rebuilds, mid-step flag]: the flag is 1 when the positions have been
 # drifted for step counters[0] but its forces are pending (a rebuild that needed more
 # capacity returns there, and the next call resumes at the rebuild).
@@ -577,20 +620,14 @@ def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, es
         counters[0] += 1
         counters[2] = 1
     while True:
-        if _need_rebuild(dmax, prm[P_SKIN]):
-            need = rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, prm[P_SKIN],
-                           start, nbr, hist, esrr, esmm, n_start, n_nbr, n_hist, perm,
-                           inv, cell, cstart, tmp, bounds)
-            if need > 0:
-                out[0] = done
-                out[2] = need
-                return OVERFLOW
-            counters[1] += 1
-            for c in range(nch):
-                dmax[c] = 0.0
-        t = prm[P_T0] + counters[0] * dt
-        zf, vf = _floor_at(prm, iprm, t)
-        zfh, vfh = _floor_at(prm, iprm, t - 0.5 * dt)
+        need = _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start,
+                               n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, dmax,
+                               box, periodic, ncell, prm, counters)
+        if need > 0:
+            out[0] = done
+            out[2] = need
+            return OVERFLOW
+        zf, vf, vfh = _floor_step(prm, iprm, counters, dt)
         for c in range(nch):
             _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb,
                           acc, dh, diag, box, periodic, prm, iprm, zf, vf, vfh, dt, edges)
@@ -599,18 +636,9 @@ def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, es
         for c in range(nch):
             _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, True,
                          dmax, bad, acc2, more)
-        _book(acc, acc2, led, plast, dt)
-        if more:
-            counters[0] += 1
-        else:
-            counters[2] = 0
-        st = _check_diag(diag, bad, out)
-        if st != OK:
-            out[0] = done
+        st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out)
+        if stop:
             return st
-        if not more:
-            out[0] = done
-            return OK
 
 
 @njit_parallel
@@ -629,20 +657,14 @@ def advance_parallel(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, 
         counters[0] += 1
         counters[2] = 1
     while True:
-        if _need_rebuild(dmax, prm[P_SKIN]):
-            need = rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, prm[P_SKIN],
-                           start, nbr, hist, esrr, esmm, n_start, n_nbr, n_hist, perm,
-                           inv, cell, cstart, tmp, bounds)
-            if need > 0:
-                out[0] = done
-                out[2] = need
-                return OVERFLOW
-            counters[1] += 1
-            for c in range(nch):
-                dmax[c] = 0.0
-        t = prm[P_T0] + counters[0] * dt
-        zf, vf = _floor_at(prm, iprm, t)
-        zfh, vfh = _floor_at(prm, iprm, t - 0.5 * dt)
+        need = _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start,
+                               n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, dmax,
+                               box, periodic, ncell, prm, counters)
+        if need > 0:
+            out[0] = done
+            out[2] = need
+            return OVERFLOW
+        zf, vf, vfh = _floor_step(prm, iprm, counters, dt)
         for c in prange(nch):
             _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb,
                           acc, dh, diag, box, periodic, prm, iprm, zf, vf, vfh, dt, edges)
@@ -651,18 +673,9 @@ def advance_parallel(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, 
         for c in prange(nch):
             _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, True,
                          dmax, bad, acc2, more)
-        _book(acc, acc2, led, plast, dt)
-        if more:
-            counters[0] += 1
-        else:
-            counters[2] = 0
-        st = _check_diag(diag, bad, out)
-        if st != OK:
-            out[0] = done
+        st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out)
+        if stop:
             return st
-        if not more:
-            out[0] = done
-            return OK
 
 
 @njit
