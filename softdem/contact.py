@@ -76,7 +76,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import njit_inline
 
 __all__ = ["pair_constants", "beta", "hertz_contact_time", "hertz_max_overlap",
            "static_overlap", "model_restitution", "compressive_impulse_ratio",
@@ -116,7 +116,7 @@ def pair_constants(mi, mj, restitution, friction, damping="standard"):
     return 2.0 * E, 8.0 * G, cn, ct, float(friction)
 
 
-@njit
+@njit_inline
 def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, sprev,
                   srr, smm, e2, g8, cn, ct, mu, clamp, dt, ux, uy, uz, gprev, gdt):
     """One contact, one step.
