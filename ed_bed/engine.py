@@ -525,62 +525,54 @@ def _finish(i, t, best, kind, partner, pcnt, X, V, RIDE, R, CC, fp, ip, GF, GI,
     tree_update(TREE, EVT, i, ip[I_P])
 
 
-@njit
-def predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
+@njit(inline="always")
+def predict(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
             EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR):
-    """Schedule sphere i's next event (i is at time t): full scan of the 27 cells.
-    The best pair event is also kept as i's candidate (PT, PP, PC, PK) for ``predict_cross``."""
+    """Schedule sphere i's next event (i is at time t). k = -1: full scan of the 27 cells, whose
+    best pair event is also kept as i's candidate (PT, PP, PC, PK). k = 0..2: i has just crossed
+    into a new cell along axis k (upwards if up).
+
+    After a crossing, if i's candidate from its last full scan is still valid (the partner has
+    not changed velocity since; or there was none), every pair event with the cells i still
+    neighbours is either that candidate or later than it, so only the new layer of 9 cells is
+    scanned. A stale candidate, or one computed with a riding partner (horizon-limited), forces a
+    full scan.
+
+    Inlined at its one call site in the event loop: as an out-of-line call (25 arrays, about 175
+    scalars) it cost a third of the loop at packing 0.1 (measured: 1.6x collisions per second
+    at 0.1 and 1.2x at 0.4, N = 1000, once inlined)."""
+    pk = PK[i]
+    if k >= 0 and (pk < 0 or RIDE[i] or (pk == K_PAIR and CNT[PP[i]] != PC[i])):
+        k = -1
     dtc, code = crossing_time(i, X, V, RIDE, CC, fp, GF, GI)
     tcr = t + dtc
     nonlin = True
     if not RIDE[i]:
-        tp_, pp, pc, pk, nonlin = scan_free(i, t, 0, 0, 0, -1, X, V, TP, RIDE, R, CNT, CC, HEAD,
+        o = 1 if up else -1
+        tp_, pp, pc, pk, nonlin = scan_free(i, t, o, o, o, k, X, V, TP, RIDE, R, CNT, CC, HEAD,
                                             NXT, fp, GF, GI)
     if nonlin:
+        # a riding sphere takes part: the general scan, always over the 27 cells
+        k = -1
         tp_, pp, pc, pk, nonlin = scan_pairs(i, t, 0, 0, 0, -1, tcr, X, V, TP, RIDE, R, CNT, CC,
                                              HEAD, NXT, fp, GF, GI, CNTR)
-    PT[i] = tp_
-    PP[i] = pp
-    PC[i] = pc
-    PK[i] = -1 if nonlin else pk
-    if tp_ <= tcr:
-        _finish(i, t, tp_, pk, pp, pc, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
-    else:
-        _finish(i, t, tcr, K_CELL, code, 0, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
-
-
-@njit
-def predict_cross(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                  EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR):
-    """Re-schedule sphere i just after it crossed into a new cell along axis k (upwards if up).
-
-    If i's pair candidate from its last full scan is still valid (the partner has not changed
-    velocity since; or there was none), every pair event with the cells i still neighbours is
-    either that candidate or later than it, so only the new layer of 9 cells is scanned. A stale
-    candidate, or one computed with a riding partner (horizon-limited), forces a full scan.
-    """
-    pk = PK[i]
-    if pk < 0 or RIDE[i] or (pk == K_PAIR and CNT[PP[i]] != PC[i]):
-        predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
-        return
-    dtc, code = crossing_time(i, X, V, RIDE, CC, fp, GF, GI)
-    tcr = t + dtc
-    o = 1 if up else -1
-    tp_, pp, pc, pk2, nonlin = scan_free(i, t, o, o, o, k, X, V, TP, RIDE, R, CNT, CC, HEAD,
-                                         NXT, fp, GF, GI)
-    if nonlin:
-        predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
-        return
-    if tp_ < PT[i]:
+    if k < 0:
         PT[i] = tp_
         PP[i] = pp
         PC[i] = pc
-        PK[i] = pk2
-    if PT[i] <= tcr:
-        _finish(i, t, PT[i], PK[i], PP[i], PC[i], X, V, RIDE, R, CC, fp, ip, GF, GI,
-                EVT, EVK, EVP, EVC, TREE)
+        PK[i] = -1 if nonlin else pk
+    elif tp_ < PT[i]:
+        PT[i] = tp_
+        PP[i] = pp
+        PC[i] = pc
+        PK[i] = pk
+    else:
+        tp_ = PT[i]
+        pp = PP[i]
+        pc = PC[i]
+        pk = PK[i]
+    if tp_ <= tcr:
+        _finish(i, t, tp_, pk, pp, pc, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
     else:
         _finish(i, t, tcr, K_CELL, code, 0, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
 

@@ -30,7 +30,7 @@ from .engine import (C_TRACE, C_TRACE_LOST, C_CELL, C_EVENTS, C_FLOOR, C_LID, C_
                      F_PHI, F_STIME, F_STORM, F_TC, F_VSTICK, F_W, I_CHECK, I_LAW, I_N, I_NBINS, I_P,
                      I_ROUGH, I_WINDOW, K_CELL, K_FLOOR, K_LID, K_PAIR, K_RECHECK, K_TAKEOFF,
                      L_FLOOR, L_LID, L_PFN, L_PFT, L_PPN, L_PPT, L_VIR, _book_height, _overlap_check,
-                     advance, cell_coord, link, min_image, pos_at, predict, predict_cross, unlink)
+                     advance, cell_coord, link, min_image, pos_at, predict, unlink)
 from .floor_events import floor_acc, floor_pos, floor_vel
 from .rules import collide_held, collide_pair, collide_wall, restitution
 
@@ -49,7 +49,8 @@ def init_calendar(t, X, V, TP, RIDE, R, CNT, CC, CELL, HEAD, NXT, PRV, fp, ip, G
         EVT[i] = np.inf
     tree_build(TREE, EVT, n, ip[I_P])
     for i in range(n):
-        predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
+        predict(i, t, -1, 0, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE,
+                PT, PP, PC, PK, CNTR)
 
 
 @njit
@@ -184,14 +185,14 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 _storm_diag(t, dtw, X, V, TP, RIDE, R, WC, fp, n, bound, diag)
                 return 1
             # else: a burst; keep counting over a longer window
-        if kind == K_PAIR:
+        axis = -1  # a cell crossing's axis: predict scans the new layer only
+        up = 0
+        second = -1  # the partner of an executed pair collision, re-predicted too
+        if kind == K_PAIR and CNT[EVP[i]] != EVC[i]:
+            CNTR[C_STALE] += 1
+            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
+        elif kind == K_PAIR:
             j = EVP[i]
-            if CNT[j] != EVC[i]:
-                CNTR[C_STALE] += 1
-                advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
-                predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                        EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
-                continue
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             advance(j, t, X, V, TP, RIDE, R, M, fp, LED)
             dx = X[i, 0] - X[j, 0]
@@ -244,17 +245,7 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 diag[0] = t
                 diag[1] = i
                 return 3
-            predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
-            predict(j, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
-            if check:
-                for q in (i, j):
-                    ov = _overlap_check(q, t, X, V, TP, RIDE, R, CC, HEAD, NXT, fp, GF, GI, diag)
-                    if ov > fp[F_OVTOL]:
-                        diag[0] = t
-                        diag[3] = ov
-                        return 2
+            second = j
         elif kind == K_CELL:
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             k = EVP[i] // 2
@@ -271,8 +262,7 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             CC[i, k] = c
             link(i, CC, CELL, HEAD, NXT, PRV, GI)
             CNTR[C_CELL] += 1
-            predict_cross(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
+            axis = k
         elif kind == K_FLOOR or kind == K_LID:
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             if kind == K_FLOOR:
@@ -325,8 +315,6 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 diag[0] = t
                 diag[1] = i
                 return 3
-            predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
         elif kind == K_TAKEOFF:
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             RIDE[i] = 0
@@ -334,10 +322,21 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             CNTR[C_TAKEOFF] += 1
             if tracing:
                 _trace(K_TAKEOFF, i, -1, t, X, V, RIDE, TRF, TRI, CNTR)
-            predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
         else:  # K_RECHECK or K_NONE with a finite time
             advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             CNTR[C_RECHECK] += 1
-            predict(i, t, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-                    EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
+        # re-predict the spheres the event changed; one call site, so that ``predict`` is inlined
+        # once (see its docstring)
+        for q in range(2):
+            who = i if q == 0 else second
+            if who < 0:
+                break
+            predict(who, t, axis if q == 0 else -1, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip,
+                    GF, GI, EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
+        if check and second >= 0:
+            for q in (i, second):
+                ov = _overlap_check(q, t, X, V, TP, RIDE, R, CC, HEAD, NXT, fp, GF, GI, diag)
+                if ov > fp[F_OVTOL]:
+                    diag[0] = t
+                    diag[3] = ov
+                    return 2
