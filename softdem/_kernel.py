@@ -72,18 +72,34 @@ def _bin(edges, z):
 
 
 @njit
-def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb, acc, dh,
-                  diag, box, periodic, prm, iprm, zf, vf, vfh, dtinc, edges):
-    """Contact forces of the rows of chunk c into fb[c]; ledger partials into acc[c]."""
+def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
+          pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm, zf, vf, vfh,
+          dtinc, edges, kick, drift):
+    """One pass over the rows lo..hi: with ``forces`` the contact forces of these rows (chunk
+    c: the rows bounds[c]..bounds[c + 1]) into fb[c], ledger partials into acc[c]; with
+    ``finish`` each particle's step is finished once its force is complete (the buffers of
+    chunks 0..cown hold all of it): sum them (fixed order), add gravity, second half kick;
+    the exact work of the dissipative forces, dt F . v_{k+1}, into acc2[c] (pp normal, pp
+    tangential, pf normal, pf tangential), a non-finite particle index into bad[c]; with
+    ``drift`` (after ``finish``, or alone for the first step of a call) the next step's
+    first half kick and drift and the largest squared displacement since the last rebuild
+    into dmax[c].
+
+    Both at once (a single chunk) finish each particle right after its row: in the half
+    list row a is the last to add to particle a, and later rows read only particles b > a,
+    so the finished particle is not read again in the pass (this saves the second pass over
+    the particles).  Several chunks finish in a second pass (over ``pbounds``), after all
+    chunks' forces."""
     n = pa.shape[0]
+    nch = fb.shape[0]
     fbc = fb[c]
-    lo, hi = bounds[c], bounds[c + 1]
-    # chunk c writes only rows >= lo (half list: b > a >= lo)
-    for i in range(lo, n):
-        for q in range(NB):
-            fbc[i, q] = 0.0
-    for q in range(acc.shape[1]):
-        acc[c, q] = 0.0
+    if forces:
+        # chunk c writes only rows >= lo (half list: b > a >= lo)
+        for i in range(lo, n):
+            for q in range(NB):
+                fbc[i, q] = 0.0
+        for q in range(acc.shape[1]):
+            acc[c, q] = 0.0
     lx, ly, lz = box[0], box[1], box[2]
     hx, hy, hz = 0.5 * lx, 0.5 * ly, 0.5 * lz
     px, py, pz = periodic[0], periodic[1], periodic[2]
@@ -95,388 +111,350 @@ def _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, p
     hdt = 0.5 * gdt
     e2, g8, cn, ct, mu = prm[P_PP], prm[P_PP + 1], prm[P_PP + 2], prm[P_PP + 3], prm[P_PP + 4]
     qpp = 0.0
-    for a in range(lo, hi):
-        xa, ya, za = pa[a, 0], pa[a, 1], pa[a, 2]
-        ra = pc[a, R_]
-        vhax, vhay, vhaz = pa[a, V], pa[a, V + 1], pa[a, V + 2]
-        whax, whay, whaz = pa[a, W], pa[a, W + 1], pa[a, W + 2]
-        fax = 0.0
-        fay = 0.0
-        faz = 0.0
-        tax = 0.0
-        tay = 0.0
-        taz = 0.0
-        dax = 0.0
-        day = 0.0
-        daz = 0.0
-        bax = 0.0
-        bay = 0.0
-        baz = 0.0
-        qax = 0.0
-        qay = 0.0
-        qaz = 0.0
-        for k in range(start[a], start[a + 1]):
-            b = nbr[k]
-            dx = xa - pa[b, 0]
-            dy = ya - pa[b, 1]
-            dz = za - pa[b, 2]
-            if px:
-                if dx > hx:
-                    dx -= lx
-                elif dx < -hx:
-                    dx += lx
-            if py:
-                if dy > hy:
-                    dy -= ly
-                elif dy < -hy:
-                    dy += ly
-            if pz:
-                if dz > hz:
-                    dz -= lz
-                elif dz < -hz:
-                    dz += lz
-            rb = pc[b, R_]
-            rs = ra + rb
-            d2 = dx * dx + dy * dy + dz * dz
-            if d2 >= rs * rs:
-                if hist[k, 3] != 0.0 or hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0:
-                    # contact lost: the energy left in the tangential spring is dissipated
-                    qq = 0.5 * hist[k, 3] * (hist[k, 0] ** 2 + hist[k, 1] ** 2 + hist[k, 2] ** 2)
-                    qpp += qq
-                    if nbin > 0:
-                        ib = _bin(edges, za - ra * dz / math.sqrt(d2))
-                        if ib >= 0:
-                            dh[c, ib] += qq
-                    hist[k, 0] = 0.0
-                    hist[k, 1] = 0.0
-                    hist[k, 2] = 0.0
-                    hist[k, 3] = 0.0
-                    hist[k, 4] = 0.0
-                continue
-            d = math.sqrt(d2)
-            inv = 1.0 / d
-            nx = dx * inv
-            ny = dy * inv
-            nz = dz * inv
-            alpha = rs - d
-            if alpha > ob * min(ra, rb):
-                if diag[c, 0] == 0.0 or alpha / min(ra, rb) > diag[c, 3]:
-                    diag[c, 0] = 1.0
-                    diag[c, 1] = a
-                    diag[c, 2] = b
-                    diag[c, 3] = alpha / min(ra, rb)
-            # relative velocity of the contact point (half-step velocities):
-            # v_i - v_j - (R_i w_i + R_j w_j) x n
-            vhx = vhax - pa[b, V]
-            vhy = vhay - pa[b, V + 1]
-            vhz = vhaz - pa[b, V + 2]
-            if rot:
-                sx = ra * whax + rb * pa[b, W]
-                sy = ra * whay + rb * pa[b, W + 1]
-                sz = ra * whaz + rb * pa[b, W + 2]
-                vhx -= sy * nz - sz * ny
-                vhy -= sz * nx - sx * nz
-                vhz -= sx * ny - sy * nx
-            ux = 0.0
-            uy = 0.0
-            uz = 0.0
-            if rot:
-                # predicted full-step contact velocity v_h + (dt/2) a_k (ledger term G)
-                ia, ib_ = pc[a, IM_], pc[b, IM_]
-                ux = vhx + hdt * (pa[a, F] * ia - pa[b, F] * ib_)
-                uy = vhy + hdt * (pa[a, F + 1] * ia - pa[b, F + 1] * ib_)
-                uz = vhz + hdt * (pa[a, F + 2] * ia - pa[b, F + 2] * ib_)
-                ia, ib_ = hdt * ra * pc[a, II_], hdt * rb * pc[b, II_]
-                sx = ia * pa[a, T] + ib_ * pa[b, T]
-                sy = ia * pa[a, T + 1] + ib_ * pa[b, T + 1]
-                sz = ia * pa[a, T + 2] + ib_ * pa[b, T + 2]
-                ux -= sy * nz - sz * ny
-                uy -= sz * nx - sx * nz
-                uz -= sx * ny - sy * nx
-            (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gn) = hertz_mindlin(
-                alpha, nx, ny, nz, vhx, vhy, vhz, vhx, vhy, vhz,
-                hist[k, 0], hist[k, 1], hist[k, 2], hist[k, 3],
-                esrr[k], esmm[k], e2, g8, cn, ct, mu, clamp, dtinc, ux, uy, uz, hist[k, 4], gdt)
-            fx = fn * nx + ftx
-            fy = fn * ny + fty
-            fz = fn * nz + ftz
-            fax += fx
-            fay += fy
-            faz += fz
-            fbc[b, 0] -= fx
-            fbc[b, 1] -= fy
-            fbc[b, 2] -= fz
-            fd = fn - fel
-            dax += fd * nx
-            day += fd * ny
-            daz += fd * nz
-            fbc[b, 6] -= fd * nx
-            fbc[b, 7] -= fd * ny
-            fbc[b, 8] -= fd * nz
-            if rot:
-                bax += bx
-                bay += by
-                baz += bz
-                fbc[b, 9] -= bx
-                fbc[b, 10] -= by
-                fbc[b, 11] -= bz
-                cx = ny * bz - nz * by
-                cy = nz * bx - nx * bz
-                cz = nx * by - ny * bx
-                qax -= ra * cx
-                qay -= ra * cy
-                qaz -= ra * cz
-                fbc[b, 12] -= rb * cx
-                fbc[b, 13] -= rb * cy
-                fbc[b, 14] -= rb * cz
-                hist[k, 0] = h0
-                hist[k, 1] = h1
-                hist[k, 2] = h2
-                hist[k, 3] = st
-                hist[k, 4] = gn
-                # torque on both: -R (n x F_t)
-                cx = ny * ftz - nz * fty
-                cy = nz * ftx - nx * ftz
-                cz = nx * fty - ny * ftx
-                tax -= ra * cx
-                tay -= ra * cy
-                taz -= ra * cz
-                fbc[b, 3] -= rb * cx
-                fbc[b, 4] -= rb * cy
-                fbc[b, 5] -= rb * cz
-                qpp += q_t
-            if nbin > 0:
-                ib = _bin(edges, za - (ra - 0.5 * alpha) * nz)
-                if ib >= 0:
-                    # the work of the dissipative forces at v_{k+1} ~ v_h + (dt/2) a_k
-                    # (what the ledger books exactly per particle), plus the spring terms
-                    hh = 0.5 * dtinc
-                    ux = vhx + hh * (pa[a, F] * pc[a, IM_] - pa[b, F] * pc[b, IM_])
-                    uy = vhy + hh * (pa[a, F + 1] * pc[a, IM_] - pa[b, F + 1] * pc[b, IM_])
-                    uz = vhz + hh * (pa[a, F + 2] * pc[a, IM_] - pa[b, F + 2] * pc[b, IM_])
-                    if rot:
-                        sx = hh * (ra * pa[a, T] * pc[a, II_] + rb * pa[b, T] * pc[b, II_])
-                        sy = hh * (ra * pa[a, T + 1] * pc[a, II_] + rb * pa[b, T + 1] * pc[b, II_])
-                        sz = hh * (ra * pa[a, T + 2] * pc[a, II_] + rb * pa[b, T + 2] * pc[b, II_])
-                        ux -= sy * nz - sz * ny
-                        uy -= sz * nx - sx * nz
-                        uz -= sx * ny - sy * nx
-                    pw_ = -(fd * (ux * nx + uy * ny + uz * nz) + bx * ux + by * uy + bz * uz)
-                    dh[c, ib] += dtinc * pw_ + q_t
-        fbc[a, 0] += fax
-        fbc[a, 1] += fay
-        fbc[a, 2] += faz
-        fbc[a, 3] += tax
-        fbc[a, 4] += tay
-        fbc[a, 5] += taz
-        fbc[a, 6] += dax
-        fbc[a, 7] += day
-        fbc[a, 8] += daz
-        fbc[a, 9] += bax
-        fbc[a, 10] += bay
-        fbc[a, 11] += baz
-        fbc[a, 12] += qax
-        fbc[a, 13] += qay
-        fbc[a, 14] += qaz
-    acc[c, A_QPPT] = qpp
-    # floor and lid, for the particles of this chunk
+    e2f, g8f, cnf, ctf, muf = prm[P_PF], prm[P_PF + 1], prm[P_PF + 2], prm[P_PF + 3], prm[P_PF + 4]
+    zl = prm[P_LID]
     has_floor = iprm[I_FLOOR] != 0
     has_lid = iprm[I_LID] != 0
-    if not (has_floor or has_lid):
-        return
-    e2, g8, cn, ct, mu = prm[P_PF], prm[P_PF + 1], prm[P_PF + 2], prm[P_PF + 3], prm[P_PF + 4]
-    zl = prm[P_LID]
+    has_walls = has_floor or has_lid
     pw = 0.0
     qpf = 0.0
     ffl = 0.0
     fld = 0.0
-    for a in range(lo, hi):
-        ra = pc[a, R_]
-        za = pa[a, 2]
-        for q in range(6):
-            pfb[a, q] = 0.0
-        for side in range(2):
-            if side == 0:
-                if not has_floor:
-                    continue
-                alpha = ra - (za - zf)
-                sg = 1.0
-                o = 0
-                zc = zf
-                # the contact law sees half-step velocities: the floor's at t - dt/2
-                vwall = vfh
-            else:
-                if not has_lid:
-                    continue
-                alpha = ra - (zl - za)
-                sg = -1.0
-                o = 4
-                zc = zl
-                vwall = 0.0
-            if alpha <= 0.0:
-                if ph[a, o + 3] != 0.0 or ph[a, o] != 0.0 or ph[a, o + 1] != 0.0 or ph[a, o + 2] != 0.0:
-                    qq = 0.5 * ph[a, o + 3] * (ph[a, o] ** 2 + ph[a, o + 1] ** 2 + ph[a, o + 2] ** 2)
-                    qpf += qq
-                    if nbin > 0:
-                        ib = _bin(edges, zc)
-                        if ib >= 0:
-                            dh[c, ib] += qq
-                    for q in range(4):
-                        ph[a, o + q] = 0.0
-                    ph[a, 8 + side] = 0.0
-                continue
-            if alpha > ob * ra:
-                if diag[c, 0] == 0.0 or alpha / ra > diag[c, 3]:
-                    diag[c, 0] = 1.0
-                    diag[c, 1] = a
-                    diag[c, 2] = -1.0 - side
-                    diag[c, 3] = alpha / ra
-            # n = (0, 0, sg); contact point velocity v - R w x n - v_wall
-            vhx = pa[a, V]
-            vhy = pa[a, V + 1]
-            vhz = pa[a, V + 2] - vwall
-            if rot:
-                vhx -= sg * ra * pa[a, W + 1]
-                vhy += sg * ra * pa[a, W]
-            ux = 0.0
-            uy = 0.0
-            if rot:
-                ux = vhx + hdt * (pa[a, F] * pc[a, IM_] - sg * ra * pc[a, II_] * pa[a, T + 1])
-                uy = vhy + hdt * (pa[a, F + 1] * pc[a, IM_] + sg * ra * pc[a, II_] * pa[a, T])
-            (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gn) = hertz_mindlin(
-                alpha, 0.0, 0.0, sg, vhx, vhy, vhz, vhx, vhy, vhz,
-                ph[a, o], ph[a, o + 1], ph[a, o + 2], ph[a, o + 3],
-                math.sqrt(ra), math.sqrt(pc[a, M_]), e2, g8, cn, ct, mu, clamp, dtinc,
-                ux, uy, 0.0, ph[a, 8 + side], gdt)
-            fz = sg * fn + ftz
-            pfb[a, side] += sg * (fn - fel)
-            pfb[a, 2] += bx
-            pfb[a, 3] += by
-            pfb[a, 4] += ra * sg * by
-            pfb[a, 5] -= ra * sg * bx
-            fbc[a, 0] += ftx
-            fbc[a, 1] += fty
-            fbc[a, 2] += fz
-            if side == 0:
-                pw += fz * vf
-                ffl += fz
-            else:
-                fld += fz
-            if rot:
-                ph[a, o] = h0
-                ph[a, o + 1] = h1
-                ph[a, o + 2] = h2
-                ph[a, o + 3] = st
-                ph[a, 8 + side] = gn
-                # torque -R (n x F_t), n = (0, 0, sg)
-                fbc[a, 3] += ra * sg * fty
-                fbc[a, 4] -= ra * sg * ftx
-                qpf += q_t
-            if nbin > 0:
-                ib = _bin(edges, zc)
-                if ib >= 0:
-                    hh = 0.5 * dtinc
-                    ux = vhx + hh * pa[a, F] * pc[a, IM_]
-                    uy = vhy + hh * pa[a, F + 1] * pc[a, IM_]
-                    uz = pa[a, V + 2] + hh * pa[a, F + 2] * pc[a, IM_] - (vf if side == 0 else 0.0)
-                    if rot:
-                        ux -= sg * ra * hh * pa[a, T + 1] * pc[a, II_]
-                        uy += sg * ra * hh * pa[a, T] * pc[a, II_]
-                    pw_ = -(sg * (fn - fel) * uz + bx * ux + by * uy)
-                    dh[c, ib] += dtinc * pw_ + q_t
-    acc[c, A_FLOOR] = pw
-    acc[c, A_QPFT] = qpf
-    acc[c, A_FFLOOR] = ffl
-    acc[c, A_FLID] = fld
-
-
-@njit
-def _kick_drift(c, pa, pc, xref, pbounds, dt, rot, dmax):
-    hdt = 0.5 * dt
-    dm = 0.0
-    for a in range(pbounds[c], pbounds[c + 1]):
-        im = pc[a, IM_]
-        d2 = 0.0
-        for q in range(3):
-            h = hdt * pa[a, F + q] * im
-            vh = pa[a, V + q] + h
-            pa[a, V + q] = vh
-            pa[a, X + q] += dt * vh
-            e = pa[a, X + q] - xref[a, q]
-            d2 += e * e
-        if d2 > dm:
-            dm = d2
-        if rot:
-            ii = pc[a, II_]
-            for q in range(3):
-                pa[a, W + q] += hdt * pa[a, T + q] * ii
-    dmax[c] = dm
-
-
-@njit
-def _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, kick, dmax,
-                 bad, acc2, drift):
-    """Sum the chunk buffers (fixed order), add gravity, second half kick; book the exact
-    work of the dissipative forces, dt F . v_{k+1} (acc2[c]: pp normal, pp tangential,
-    pf normal, pf tangential); a non-finite particle index into bad[c].  With ``drift``
-    also the next step's first half kick and drift (fused, one parallel region less per
-    step) and the largest squared displacement since the last rebuild into dmax[c]."""
-    hdt = 0.5 * dt
-    nch = fb.shape[0]
+    g = prm[P_G]
+    dt = gdt
     dm = 0.0
     eppn = 0.0
     eppt = 0.0
     epfn = 0.0
     epft = 0.0
+    bd = bad[c]
     cown = 0
-    lo = pbounds[c]
     while cown + 1 < nch and bounds[cown + 1] <= lo:
         cown += 1
-    for a in range(pbounds[c], pbounds[c + 1]):
-        while cown + 1 < nch and bounds[cown + 1] <= a:
-            cown += 1
-        im = pc[a, IM_]
-        d2 = 0.0
-        for q in range(3):
-            s = fb[0, a, q]
-            for u in range(1, cown + 1):
-                s += fb[u, a, q]
-            if q == 2:
-                s -= pc[a, M_] * g
-            pa[a, F + q] = s
-            h = hdt * s * im
-            if kick:
-                pa[a, V + q] += h
-            v = pa[a, V + q]
-            if not (abs(v) < np.inf):
-                bad[c] = a
-            sd = fb[0, a, 6 + q]
-            for u in range(1, cown + 1):
-                sd += fb[u, a, 6 + q]
-            eppn += sd * v
-        vz = pa[a, V + 2]
-        epfn += pfb[a, 0] * (vz - vf) + pfb[a, 1] * vz
-        if rot:
-            ii = pc[a, II_]
+    for a in range(lo, hi):
+        if forces:
+            xa, ya, za = pa[a, 0], pa[a, 1], pa[a, 2]
+            ra = pc[a, R_]
+            vhax, vhay, vhaz = pa[a, V], pa[a, V + 1], pa[a, V + 2]
+            whax, whay, whaz = pa[a, W], pa[a, W + 1], pa[a, W + 2]
+            fax = 0.0
+            fay = 0.0
+            faz = 0.0
+            tax = 0.0
+            tay = 0.0
+            taz = 0.0
+            dax = 0.0
+            day = 0.0
+            daz = 0.0
+            bax = 0.0
+            bay = 0.0
+            baz = 0.0
+            qax = 0.0
+            qay = 0.0
+            qaz = 0.0
+            for k in range(start[a], start[a + 1]):
+                b = nbr[k]
+                dx = xa - pa[b, 0]
+                dy = ya - pa[b, 1]
+                dz = za - pa[b, 2]
+                if px:
+                    if dx > hx:
+                        dx -= lx
+                    elif dx < -hx:
+                        dx += lx
+                if py:
+                    if dy > hy:
+                        dy -= ly
+                    elif dy < -hy:
+                        dy += ly
+                if pz:
+                    if dz > hz:
+                        dz -= lz
+                    elif dz < -hz:
+                        dz += lz
+                rb = pc[b, R_]
+                rs = ra + rb
+                d2 = dx * dx + dy * dy + dz * dz
+                if d2 >= rs * rs:
+                    if hist[k, 3] != 0.0 or hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0:
+                        # contact lost: the energy left in the tangential spring is dissipated
+                        qq = 0.5 * hist[k, 3] * (hist[k, 0] ** 2 + hist[k, 1] ** 2 + hist[k, 2] ** 2)
+                        qpp += qq
+                        if nbin > 0:
+                            ib = _bin(edges, za - ra * dz / math.sqrt(d2))
+                            if ib >= 0:
+                                dh[c, ib] += qq
+                        hist[k, 0] = 0.0
+                        hist[k, 1] = 0.0
+                        hist[k, 2] = 0.0
+                        hist[k, 3] = 0.0
+                        hist[k, 4] = 0.0
+                    continue
+                d = math.sqrt(d2)
+                inv = 1.0 / d
+                nx = dx * inv
+                ny = dy * inv
+                nz = dz * inv
+                alpha = rs - d
+                if alpha > ob * min(ra, rb):
+                    if diag[c, 0] == 0.0 or alpha / min(ra, rb) > diag[c, 3]:
+                        diag[c, 0] = 1.0
+                        diag[c, 1] = a
+                        diag[c, 2] = b
+                        diag[c, 3] = alpha / min(ra, rb)
+                # relative velocity of the contact point (half-step velocities):
+                # v_i - v_j - (R_i w_i + R_j w_j) x n
+                vhx = vhax - pa[b, V]
+                vhy = vhay - pa[b, V + 1]
+                vhz = vhaz - pa[b, V + 2]
+                if rot:
+                    sx = ra * whax + rb * pa[b, W]
+                    sy = ra * whay + rb * pa[b, W + 1]
+                    sz = ra * whaz + rb * pa[b, W + 2]
+                    vhx -= sy * nz - sz * ny
+                    vhy -= sz * nx - sx * nz
+                    vhz -= sx * ny - sy * nx
+                ux = 0.0
+                uy = 0.0
+                uz = 0.0
+                if rot:
+                    # predicted full-step contact velocity v_h + (dt/2) a_k (ledger term G)
+                    ia, ib_ = pc[a, IM_], pc[b, IM_]
+                    ux = vhx + hdt * (pa[a, F] * ia - pa[b, F] * ib_)
+                    uy = vhy + hdt * (pa[a, F + 1] * ia - pa[b, F + 1] * ib_)
+                    uz = vhz + hdt * (pa[a, F + 2] * ia - pa[b, F + 2] * ib_)
+                    ia, ib_ = hdt * ra * pc[a, II_], hdt * rb * pc[b, II_]
+                    sx = ia * pa[a, T] + ib_ * pa[b, T]
+                    sy = ia * pa[a, T + 1] + ib_ * pa[b, T + 1]
+                    sz = ia * pa[a, T + 2] + ib_ * pa[b, T + 2]
+                    ux -= sy * nz - sz * ny
+                    uy -= sz * nx - sx * nz
+                    uz -= sx * ny - sy * nx
+                (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gn) = hertz_mindlin(
+                    alpha, nx, ny, nz, vhx, vhy, vhz, vhx, vhy, vhz,
+                    hist[k, 0], hist[k, 1], hist[k, 2], hist[k, 3],
+                    esrr[k], esmm[k], e2, g8, cn, ct, mu, clamp, dtinc, ux, uy, uz, hist[k, 4], gdt)
+                fx = fn * nx + ftx
+                fy = fn * ny + fty
+                fz = fn * nz + ftz
+                fax += fx
+                fay += fy
+                faz += fz
+                fbc[b, 0] -= fx
+                fbc[b, 1] -= fy
+                fbc[b, 2] -= fz
+                fd = fn - fel
+                dax += fd * nx
+                day += fd * ny
+                daz += fd * nz
+                fbc[b, 6] -= fd * nx
+                fbc[b, 7] -= fd * ny
+                fbc[b, 8] -= fd * nz
+                if rot:
+                    bax += bx
+                    bay += by
+                    baz += bz
+                    fbc[b, 9] -= bx
+                    fbc[b, 10] -= by
+                    fbc[b, 11] -= bz
+                    cx = ny * bz - nz * by
+                    cy = nz * bx - nx * bz
+                    cz = nx * by - ny * bx
+                    qax -= ra * cx
+                    qay -= ra * cy
+                    qaz -= ra * cz
+                    fbc[b, 12] -= rb * cx
+                    fbc[b, 13] -= rb * cy
+                    fbc[b, 14] -= rb * cz
+                    hist[k, 0] = h0
+                    hist[k, 1] = h1
+                    hist[k, 2] = h2
+                    hist[k, 3] = st
+                    hist[k, 4] = gn
+                    # torque on both: -R (n x F_t)
+                    cx = ny * ftz - nz * fty
+                    cy = nz * ftx - nx * ftz
+                    cz = nx * fty - ny * ftx
+                    tax -= ra * cx
+                    tay -= ra * cy
+                    taz -= ra * cz
+                    fbc[b, 3] -= rb * cx
+                    fbc[b, 4] -= rb * cy
+                    fbc[b, 5] -= rb * cz
+                    qpp += q_t
+                if nbin > 0:
+                    ib = _bin(edges, za - (ra - 0.5 * alpha) * nz)
+                    if ib >= 0:
+                        # the work of the dissipative forces at v_{k+1} ~ v_h + (dt/2) a_k
+                        # (what the ledger books exactly per particle), plus the spring terms
+                        hh = 0.5 * dtinc
+                        ux = vhx + hh * (pa[a, F] * pc[a, IM_] - pa[b, F] * pc[b, IM_])
+                        uy = vhy + hh * (pa[a, F + 1] * pc[a, IM_] - pa[b, F + 1] * pc[b, IM_])
+                        uz = vhz + hh * (pa[a, F + 2] * pc[a, IM_] - pa[b, F + 2] * pc[b, IM_])
+                        if rot:
+                            sx = hh * (ra * pa[a, T] * pc[a, II_] + rb * pa[b, T] * pc[b, II_])
+                            sy = hh * (ra * pa[a, T + 1] * pc[a, II_] + rb * pa[b, T + 1] * pc[b, II_])
+                            sz = hh * (ra * pa[a, T + 2] * pc[a, II_] + rb * pa[b, T + 2] * pc[b, II_])
+                            ux -= sy * nz - sz * ny
+                            uy -= sz * nx - sx * nz
+                            uz -= sx * ny - sy * nx
+                        pw_ = -(fd * (ux * nx + uy * ny + uz * nz) + bx * ux + by * uy + bz * uz)
+                        dh[c, ib] += dtinc * pw_ + q_t
+            fbc[a, 0] += fax
+            fbc[a, 1] += fay
+            fbc[a, 2] += faz
+            fbc[a, 3] += tax
+            fbc[a, 4] += tay
+            fbc[a, 5] += taz
+            fbc[a, 6] += dax
+            fbc[a, 7] += day
+            fbc[a, 8] += daz
+            fbc[a, 9] += bax
+            fbc[a, 10] += bay
+            fbc[a, 11] += baz
+            fbc[a, 12] += qax
+            fbc[a, 13] += qay
+            fbc[a, 14] += qaz
+            if has_walls:
+                ra = pc[a, R_]
+                za = pa[a, 2]
+                for q in range(6):
+                    pfb[a, q] = 0.0
+                for side in range(2):
+                    if side == 0:
+                        if not has_floor:
+                            continue
+                        alpha = ra - (za - zf)
+                        sg = 1.0
+                        o = 0
+                        zc = zf
+                        # the contact law sees half-step velocities: the floor's at t - dt/2
+                        vwall = vfh
+                    else:
+                        if not has_lid:
+                            continue
+                        alpha = ra - (zl - za)
+                        sg = -1.0
+                        o = 4
+                        zc = zl
+                        vwall = 0.0
+                    if alpha <= 0.0:
+                        if ph[a, o + 3] != 0.0 or ph[a, o] != 0.0 or ph[a, o + 1] != 0.0 or ph[a, o + 2] != 0.0:
+                            qq = 0.5 * ph[a, o + 3] * (ph[a, o] ** 2 + ph[a, o + 1] ** 2 + ph[a, o + 2] ** 2)
+                            qpf += qq
+                            if nbin > 0:
+                                ib = _bin(edges, zc)
+                                if ib >= 0:
+                                    dh[c, ib] += qq
+                            for q in range(4):
+                                ph[a, o + q] = 0.0
+                            ph[a, 8 + side] = 0.0
+                        continue
+                    if alpha > ob * ra:
+                        if diag[c, 0] == 0.0 or alpha / ra > diag[c, 3]:
+                            diag[c, 0] = 1.0
+                            diag[c, 1] = a
+                            diag[c, 2] = -1.0 - side
+                            diag[c, 3] = alpha / ra
+                    # n = (0, 0, sg); contact point velocity v - R w x n - v_wall
+                    vhx = pa[a, V]
+                    vhy = pa[a, V + 1]
+                    vhz = pa[a, V + 2] - vwall
+                    if rot:
+                        vhx -= sg * ra * pa[a, W + 1]
+                        vhy += sg * ra * pa[a, W]
+                    ux = 0.0
+                    uy = 0.0
+                    if rot:
+                        ux = vhx + hdt * (pa[a, F] * pc[a, IM_] - sg * ra * pc[a, II_] * pa[a, T + 1])
+                        uy = vhy + hdt * (pa[a, F + 1] * pc[a, IM_] + sg * ra * pc[a, II_] * pa[a, T])
+                    (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gn) = hertz_mindlin(
+                        alpha, 0.0, 0.0, sg, vhx, vhy, vhz, vhx, vhy, vhz,
+                        ph[a, o], ph[a, o + 1], ph[a, o + 2], ph[a, o + 3],
+                        math.sqrt(ra), math.sqrt(pc[a, M_]), e2f, g8f, cnf, ctf, muf, clamp, dtinc,
+                        ux, uy, 0.0, ph[a, 8 + side], gdt)
+                    fz = sg * fn + ftz
+                    pfb[a, side] += sg * (fn - fel)
+                    pfb[a, 2] += bx
+                    pfb[a, 3] += by
+                    pfb[a, 4] += ra * sg * by
+                    pfb[a, 5] -= ra * sg * bx
+                    fbc[a, 0] += ftx
+                    fbc[a, 1] += fty
+                    fbc[a, 2] += fz
+                    if side == 0:
+                        pw += fz * vf
+                        ffl += fz
+                    else:
+                        fld += fz
+                    if rot:
+                        ph[a, o] = h0
+                        ph[a, o + 1] = h1
+                        ph[a, o + 2] = h2
+                        ph[a, o + 3] = st
+                        ph[a, 8 + side] = gn
+                        # torque -R (n x F_t), n = (0, 0, sg)
+                        fbc[a, 3] += ra * sg * fty
+                        fbc[a, 4] -= ra * sg * ftx
+                        qpf += q_t
+                    if nbin > 0:
+                        ib = _bin(edges, zc)
+                        if ib >= 0:
+                            hh = 0.5 * dtinc
+                            ux = vhx + hh * pa[a, F] * pc[a, IM_]
+                            uy = vhy + hh * pa[a, F + 1] * pc[a, IM_]
+                            uz = pa[a, V + 2] + hh * pa[a, F + 2] * pc[a, IM_] - (vf if side == 0 else 0.0)
+                            if rot:
+                                ux -= sg * ra * hh * pa[a, T + 1] * pc[a, II_]
+                                uy += sg * ra * hh * pa[a, T] * pc[a, II_]
+                            pw_ = -(sg * (fn - fel) * uz + bx * ux + by * uy)
+                            dh[c, ib] += dtinc * pw_ + q_t
+        if finish:
+            while cown + 1 < nch and bounds[cown + 1] <= a:
+                cown += 1
+            im = pc[a, IM_]
             for q in range(3):
-                s = fb[0, a, 3 + q]
+                s = fb[0, a, q]
                 for u in range(1, cown + 1):
-                    s += fb[u, a, 3 + q]
-                pa[a, T + q] = s
+                    s += fb[u, a, q]
+                if q == 2:
+                    s -= pc[a, M_] * g
+                pa[a, F + q] = s
+                h = hdt * s * im
                 if kick:
-                    pa[a, W + q] += hdt * s * ii
-                w = pa[a, W + q]
-                if not (abs(w) < np.inf):
-                    bad[c] = a
-                sb = fb[0, a, 9 + q]
-                st = fb[0, a, 12 + q]
+                    pa[a, V + q] += h
+                v = pa[a, V + q]
+                if not (abs(v) < np.inf):
+                    bd = a
+                sd = fb[0, a, 6 + q]
                 for u in range(1, cown + 1):
-                    sb += fb[u, a, 9 + q]
-                    st += fb[u, a, 12 + q]
-                eppt += sb * pa[a, V + q] + st * w
-            epft += (pfb[a, 2] * pa[a, V] + pfb[a, 3] * pa[a, V + 1]
-                     + pfb[a, 4] * pa[a, W] + pfb[a, 5] * pa[a, W + 1])
+                    sd += fb[u, a, 6 + q]
+                eppn += sd * v
+            vz = pa[a, V + 2]
+            epfn += pfb[a, 0] * (vz - vf) + pfb[a, 1] * vz
+            if rot:
+                ii = pc[a, II_]
+                for q in range(3):
+                    s = fb[0, a, 3 + q]
+                    for u in range(1, cown + 1):
+                        s += fb[u, a, 3 + q]
+                    pa[a, T + q] = s
+                    if kick:
+                        pa[a, W + q] += hdt * s * ii
+                    w = pa[a, W + q]
+                    if not (abs(w) < np.inf):
+                        bd = a
+                    sb = fb[0, a, 9 + q]
+                    st = fb[0, a, 12 + q]
+                    for u in range(1, cown + 1):
+                        sb += fb[u, a, 9 + q]
+                        st += fb[u, a, 12 + q]
+                    eppt += sb * pa[a, V + q] + st * w
+                epft += (pfb[a, 2] * pa[a, V] + pfb[a, 3] * pa[a, V + 1]
+                         + pfb[a, 4] * pa[a, W] + pfb[a, 5] * pa[a, W + 1])
         if drift:
+            im = pc[a, IM_]
+            d2 = 0.0
             for q in range(3):
                 h = hdt * pa[a, F + q] * im
                 vh = pa[a, V + q] + h
@@ -490,11 +468,20 @@ def _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, kick
                 ii = pc[a, II_]
                 for q in range(3):
                     pa[a, W + q] += hdt * pa[a, T + q] * ii
-    dmax[c] = dm
-    acc2[c, 0] = eppn
-    acc2[c, 1] = eppt
-    acc2[c, 2] = epfn
-    acc2[c, 3] = epft
+    if forces:
+        acc[c, A_QPPT] = qpp
+        acc[c, A_FLOOR] = pw
+        acc[c, A_QPFT] = qpf
+        acc[c, A_FFLOOR] = ffl
+        acc[c, A_FLID] = fld
+    if finish or drift:
+        dmax[c] = dm
+    if finish:
+        bad[c] = bd
+        acc2[c, 0] = eppn
+        acc2[c, 1] = eppt
+        acc2[c, 2] = epfn
+        acc2[c, 3] = epft
 
 
 @njit
@@ -610,13 +597,14 @@ def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, es
                    fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell, prm, iprm,
                    edges, counters, led, plast, out):
     dt = prm[P_DT]
-    g = prm[P_G]
-    rot = iprm[I_ROT] != 0
     nch = fb.shape[0]
+    fuse = nch == 1     # see _pass
     done = 0
     if counters[2] == 0:
         for c in range(nch):
-            _kick_drift(c, pa, pc, xref, pbounds, dt, rot, dmax)
+            _pass(c, pbounds[c], pbounds[c + 1], False, False, pa, pc, ph, start, nbr, hist,
+                  esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
+                  periodic, prm, iprm, 0.0, 0.0, 0.0, dt, edges, False, True)
         counters[0] += 1
         counters[2] = 1
     while True:
@@ -628,14 +616,18 @@ def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, es
             out[2] = need
             return OVERFLOW
         zf, vf, vfh = _floor_step(prm, iprm, counters, dt)
-        for c in range(nch):
-            _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb,
-                          acc, dh, diag, box, periodic, prm, iprm, zf, vf, vfh, dt, edges)
         done += 1
         more = done < nsteps
+        fdrift = fuse and more
         for c in range(nch):
-            _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, True,
-                         dmax, bad, acc2, more)
+            _pass(c, bounds[c], bounds[c + 1], True, fuse, pa, pc, ph, start, nbr, hist, esrr,
+                  esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic,
+                  prm, iprm, zf, vf, vfh, dt, edges, True, fdrift)
+        if not fuse:
+            for c in range(nch):
+                _pass(c, pbounds[c], pbounds[c + 1], False, True, pa, pc, ph, start, nbr,
+                      hist, esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref,
+                      box, periodic, prm, iprm, zf, vf, vfh, dt, edges, True, more)
         st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out)
         if stop:
             return st
@@ -647,13 +639,14 @@ def advance_parallel(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, 
                      fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell, prm, iprm,
                      edges, counters, led, plast, out):
     dt = prm[P_DT]
-    g = prm[P_G]
-    rot = iprm[I_ROT] != 0
     nch = fb.shape[0]
+    fuse = nch == 1     # see _pass
     done = 0
     if counters[2] == 0:
         for c in prange(nch):
-            _kick_drift(c, pa, pc, xref, pbounds, dt, rot, dmax)
+            _pass(c, pbounds[c], pbounds[c + 1], False, False, pa, pc, ph, start, nbr, hist,
+                  esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
+                  periodic, prm, iprm, 0.0, 0.0, 0.0, dt, edges, False, True)
         counters[0] += 1
         counters[2] = 1
     while True:
@@ -665,14 +658,18 @@ def advance_parallel(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, 
             out[2] = need
             return OVERFLOW
         zf, vf, vfh = _floor_step(prm, iprm, counters, dt)
-        for c in prange(nch):
-            _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb,
-                          acc, dh, diag, box, periodic, prm, iprm, zf, vf, vfh, dt, edges)
         done += 1
         more = done < nsteps
+        fdrift = fuse and more
         for c in prange(nch):
-            _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, dt, g, vf, rot, True,
-                         dmax, bad, acc2, more)
+            _pass(c, bounds[c], bounds[c + 1], True, fuse, pa, pc, ph, start, nbr, hist, esrr,
+                  esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic,
+                  prm, iprm, zf, vf, vfh, dt, edges, True, fdrift)
+        if not fuse:
+            for c in prange(nch):
+                _pass(c, pbounds[c], pbounds[c + 1], False, True, pa, pc, ph, start, nbr,
+                      hist, esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref,
+                      box, periodic, prm, iprm, zf, vf, vfh, dt, edges, True, more)
         st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out)
         if stop:
             return st
@@ -686,10 +683,12 @@ def initial_forces(pa, pc, pv, ph, xref, start, nbr, hist, esrr, esmm, bounds, p
     zf, vf = _floor_at(prm, iprm, t)
     nch = fb.shape[0]
     for c in range(nch):
-        _forces_chunk(c, pa, pc, pv, ph, start, nbr, hist, esrr, esmm, bounds, fb, pfb, acc,
-                      dh, diag, box, periodic, prm, iprm, zf, vf, vf, 0.0, edges)
+        _pass(c, bounds[c], bounds[c + 1], True, False, pa, pc, ph, start, nbr, hist, esrr,
+              esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
+              iprm, zf, vf, vf, 0.0, edges, False, False)
     for c in range(nch):
-        _reduce_kick(c, pa, pc, fb, pfb, xref, bounds, pbounds, prm[P_DT], prm[P_G], vf,
-                     iprm[I_ROT] != 0, False, dmax, bad, acc2, False)
+        _pass(c, pbounds[c], pbounds[c + 1], False, True, pa, pc, ph, start, nbr, hist, esrr,
+              esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
+              iprm, zf, vf, vf, 0.0, edges, False, False)
     _collect(acc, acc2, plast)
     return _check_diag(diag, bad, out)
