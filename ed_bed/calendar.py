@@ -43,7 +43,7 @@ def tree_build(tree, evt, n, p):
             tree[k] = b
 
 
-@njit
+@njit(inline="always")
 def tree_update(tree, evt, i, p):
     """Sphere i's event time changed: repair its path to the root; O(log P)."""
     k = (p + i) >> 1

@@ -102,7 +102,7 @@ def pos_at(i, t, X, V, TP, RIDE, R, fp):
     return x, y, z, vz
 
 
-@njit
+@njit(inline="always")
 def advance(i, t, X, V, TP, RIDE, R, M, fp, LED):
     """Bring sphere i to time t in place; a riding sphere's energy change is the floor's work."""
     x, y, z, vz = pos_at(i, t, X, V, TP, RIDE, R, fp)
@@ -571,10 +571,12 @@ def predict(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
         pp = PP[i]
         pc = PC[i]
         pk = PK[i]
-    if tp_ <= tcr:
-        _finish(i, t, tp_, pk, pp, pc, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
-    else:
-        _finish(i, t, tcr, K_CELL, code, 0, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
+    if not (tp_ <= tcr):  # the cell crossing comes first
+        tp_ = tcr
+        pk = K_CELL
+        pp = code
+        pc = 0
+    _finish(i, t, tp_, pk, pp, pc, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
 
 
 @njit

@@ -188,12 +188,11 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
         axis = -1  # a cell crossing's axis: predict scans the new layer only
         up = 0
         second = -1  # the partner of an executed pair collision, re-predicted too
+        advance(i, t, X, V, TP, RIDE, R, M, fp, LED)  # every kind of event brings i to t
         if kind == K_PAIR and CNT[EVP[i]] != EVC[i]:
             CNTR[C_STALE] += 1
-            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
         elif kind == K_PAIR:
             j = EVP[i]
-            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             advance(j, t, X, V, TP, RIDE, R, M, fp, LED)
             dx = X[i, 0] - X[j, 0]
             dy = X[i, 1] - X[j, 1]
@@ -247,7 +246,6 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 return 3
             second = j
         elif kind == K_CELL:
-            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             k = EVP[i] // 2
             up = EVP[i] % 2
             c = CC[i, k] + (1 if up else -1)
@@ -264,7 +262,6 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             CNTR[C_CELL] += 1
             axis = k
         elif kind == K_FLOOR or kind == K_LID:
-            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             if kind == K_FLOOR:
                 vw = floor_vel(t, A, w, phi)
                 nzw = 1.0
@@ -316,14 +313,12 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
                 diag[1] = i
                 return 3
         elif kind == K_TAKEOFF:
-            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             RIDE[i] = 0
             CNT[i] += 1
             CNTR[C_TAKEOFF] += 1
             if tracing:
                 _trace(K_TAKEOFF, i, -1, t, X, V, RIDE, TRF, TRI, CNTR)
         else:  # K_RECHECK or K_NONE with a finite time
-            advance(i, t, X, V, TP, RIDE, R, M, fp, LED)
             CNTR[C_RECHECK] += 1
         # re-predict the spheres the event changed; one call site, so that ``predict`` is inlined
         # once (see its docstring)
