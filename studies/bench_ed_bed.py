@@ -11,16 +11,28 @@
 3. Peak resident memory of the process.
 
 Figures on a shared machine are noisy: each elastic case is timed ``--repeat`` times and the
-best is kept. With the load of other jobs on the 2 cores here, the same build measures 1.9-2.6e5
-collisions per CPU second from one run to the next: compare builds by alternating them.
+best is kept. With the load of other jobs on the 2 cores here, the same build measures +-30% from
+one run to the next: compare builds by alternating them, or better by a paired run in one
+process (two builds as two packages, the same trajectory in each, advanced in alternating
+chunks of 5e4 collisions; the ratio of each pair of chunks is robust where the rates are not).
 
-Where the time goes (kernels timed alone on borrowed arrays, N = 1000): a full 27-cell scan costs
-290 ns at packing 0.1 (5.5 neighbours; about 200 ns of it is walking 27 mostly empty cells) and
-1.1-1.2 us at 0.4 (27 neighbours, about 35 ns each: a linked-list walk over scattered X, V, TP,
-R, RIDE); a cell-crossing time 12-27 ns; a calendar update 35-75 ns. Per collision the loop
-does about 2.3 full scans and, at 0.1, 2.8 cell crossings (9-cell scans). What is left to gain
-is in the data layout (positions and velocities copied into per-cell contiguous slots), not in
-the arithmetic: skipping the riding and gravity terms for bulk scenes changed nothing measurable.
+Measured here, quick bench, runs alternating with the build before the inlining (that build in
+brackets): N = 1000: 3.4-3.7e5 (2.0-2.2e5) collisions per CPU second at 0.1, 2.7-3.0e5
+(2.3e5) at 0.4; N = 10000: 2.7e5 (1.7e5) at 0.1, 2.6e5 (2.1e5) at 0.4. The full bench:
+3.2e5, 2.65e5, 2.5e5, 2.4e5 (4.2-5.9x DynamO at 0.1, 2.9-3.6x at 0.4); the paper bed 7 s in
+54 s wall. Paired in one process: 1.7-1.8x at 0.1, 1.25-1.33x at 0.4. What paid: the
+prediction inlined at its one call site in the event loop, advance and the calendar update
+inlined (an out-of-line call passed 25 arrays, about 175 scalars, and cost a third of the loop
+at 0.1). What did not (paired, within 3%): a lower bound c / (-2 b) skipping the root of pairs
+that cannot beat the best so far (measured before the inlining); the pair time computed without
+branches (b < 0 is a coin toss); skipping the riding test when there is no floor.
+
+Where the time goes at 0.4 (27 neighbours per scan, 2.3 full scans per collision): the scan
+(before the inlining, perf: 60% of the loop), and most of it the walk over 27 cells and their
+linked lists rather than the arithmetic. Kernels timed alone (N = 1000, 0.4): through the cells
+830-890 ns; per-cell contiguous slots 900-980 ns, or 710-780 ns with the branch-free pair
+time; the same 28 neighbours gathered into one contiguous list 320-410 ns. So a layout that
+avoids walking 27 cells per scan (a maintained neighbour list) is what is left to gain at 0.4.
 """
 from __future__ import annotations
 
