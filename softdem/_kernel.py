@@ -584,6 +584,13 @@ def _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out):
     return OK, False
 
 
+@njit
+def _flags(nch):
+    """True and False as run-time booleans for _pass's flags: constant ones would make numba
+    compile a specialization of _pass per combination (cold compile 137 s against 50 s)."""
+    return nch > 0, nch < 0
+
+
 # The two drivers below are identical but for range / prange (numba compiles a prange
 # as a range when parallel=False, but one dispatcher cannot cache both variants); what
 # is not a chunk loop is in the helpers above.
@@ -599,12 +606,13 @@ def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, es
     dt = prm[P_DT]
     nch = fb.shape[0]
     fuse = nch == 1     # see _pass
+    yes, no = _flags(nch)
     done = 0
     if counters[2] == 0:
         for c in range(nch):
-            _pass(c, pbounds[c], pbounds[c + 1], False, False, pa, pc, ph, start, nbr, hist,
+            _pass(c, pbounds[c], pbounds[c + 1], no, no, pa, pc, ph, start, nbr, hist,
                   esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
-                  periodic, prm, iprm, 0.0, 0.0, 0.0, dt, edges, False, True)
+                  periodic, prm, iprm, 0.0, 0.0, 0.0, dt, edges, no, yes)
         counters[0] += 1
         counters[2] = 1
     while True:
@@ -620,14 +628,14 @@ def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, es
         more = done < nsteps
         fdrift = fuse and more
         for c in range(nch):
-            _pass(c, bounds[c], bounds[c + 1], True, fuse, pa, pc, ph, start, nbr, hist, esrr,
+            _pass(c, bounds[c], bounds[c + 1], yes, fuse, pa, pc, ph, start, nbr, hist, esrr,
                   esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic,
-                  prm, iprm, zf, vf, vfh, dt, edges, True, fdrift)
+                  prm, iprm, zf, vf, vfh, dt, edges, yes, fdrift)
         if not fuse:
             for c in range(nch):
-                _pass(c, pbounds[c], pbounds[c + 1], False, True, pa, pc, ph, start, nbr,
+                _pass(c, pbounds[c], pbounds[c + 1], no, yes, pa, pc, ph, start, nbr,
                       hist, esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref,
-                      box, periodic, prm, iprm, zf, vf, vfh, dt, edges, True, more)
+                      box, periodic, prm, iprm, zf, vf, vfh, dt, edges, yes, more)
         st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out)
         if stop:
             return st
@@ -641,12 +649,13 @@ def advance_parallel(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, 
     dt = prm[P_DT]
     nch = fb.shape[0]
     fuse = nch == 1     # see _pass
+    yes, no = _flags(nch)
     done = 0
     if counters[2] == 0:
         for c in prange(nch):
-            _pass(c, pbounds[c], pbounds[c + 1], False, False, pa, pc, ph, start, nbr, hist,
+            _pass(c, pbounds[c], pbounds[c + 1], no, no, pa, pc, ph, start, nbr, hist,
                   esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
-                  periodic, prm, iprm, 0.0, 0.0, 0.0, dt, edges, False, True)
+                  periodic, prm, iprm, 0.0, 0.0, 0.0, dt, edges, no, yes)
         counters[0] += 1
         counters[2] = 1
     while True:
@@ -662,14 +671,14 @@ def advance_parallel(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, 
         more = done < nsteps
         fdrift = fuse and more
         for c in prange(nch):
-            _pass(c, bounds[c], bounds[c + 1], True, fuse, pa, pc, ph, start, nbr, hist, esrr,
+            _pass(c, bounds[c], bounds[c + 1], yes, fuse, pa, pc, ph, start, nbr, hist, esrr,
                   esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic,
-                  prm, iprm, zf, vf, vfh, dt, edges, True, fdrift)
+                  prm, iprm, zf, vf, vfh, dt, edges, yes, fdrift)
         if not fuse:
             for c in prange(nch):
-                _pass(c, pbounds[c], pbounds[c + 1], False, True, pa, pc, ph, start, nbr,
+                _pass(c, pbounds[c], pbounds[c + 1], no, yes, pa, pc, ph, start, nbr,
                       hist, esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref,
-                      box, periodic, prm, iprm, zf, vf, vfh, dt, edges, True, more)
+                      box, periodic, prm, iprm, zf, vf, vfh, dt, edges, yes, more)
         st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out)
         if stop:
             return st
@@ -682,13 +691,14 @@ def initial_forces(pa, pc, pv, ph, xref, start, nbr, hist, esrr, esmm, bounds, p
     """Forces at the current state (no history increment, v_p = v), for the first step."""
     zf, vf = _floor_at(prm, iprm, t)
     nch = fb.shape[0]
+    yes, no = _flags(nch)
     for c in range(nch):
-        _pass(c, bounds[c], bounds[c + 1], True, False, pa, pc, ph, start, nbr, hist, esrr,
+        _pass(c, bounds[c], bounds[c + 1], yes, no, pa, pc, ph, start, nbr, hist, esrr,
               esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
-              iprm, zf, vf, vf, 0.0, edges, False, False)
+              iprm, zf, vf, vf, 0.0, edges, no, no)
     for c in range(nch):
-        _pass(c, pbounds[c], pbounds[c + 1], False, True, pa, pc, ph, start, nbr, hist, esrr,
+        _pass(c, pbounds[c], pbounds[c + 1], no, yes, pa, pc, ph, start, nbr, hist, esrr,
               esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
-              iprm, zf, vf, vf, 0.0, edges, False, False)
+              iprm, zf, vf, vf, 0.0, edges, no, no)
     _collect(acc, acc2, plast)
     return _check_diag(diag, bad, out)
