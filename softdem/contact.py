@@ -69,6 +69,19 @@ step, whose books close exactly, is given the same term, or every stick-slip tra
 would leave an O(dt) boundary term and the ledger residual would fall only at first order.
 G is stored with the history (``hist[:, 4]``).
 The normal elastic energy is (2/5) (4/3) E* sqrt(R*) alpha^{5/2}.
+
+**Verlet's leak along a damped contact, and its compensation.**  The work Verlet books for
+the Hertz force is the trapezoid rule of the integral of F dalpha, whose error per step is
+(1/12) F'' dalpha^3.  With m* alpha'' = -F - c alpha' one has
+F'' alpha'^3 = d/dt [F' alpha'^2 + F^2/m*] + 2 c F' alpha'^2 / m*: the first part telescopes
+(an elastic impact leaves no error), the second does not, so every damped impact loses
+(dt^2/12) ∫ 2 c S_n alpha'^2 / m* dt unbooked (S_n = F').  Measured on a head-on pair at
+0.2 t_R (e = 0.5, 0.01-1 m/s, 17-42 steps per contact) it is 6e-4 to 3.6e-3 of the impact
+energy, within 5% of this formula.  An unbooked force -(omega dt)^2/6 times the damping
+force (omega^2 = S_n/m*) puts that power back, and the residual of the same impacts falls to
+8e-5 to 9e-4 and then by 35-44x over two halvings of dt (third order).  It changes the
+dynamics by (omega dt)^2/6 of the damping force (0.4% at 20 steps per contact), far below the
+first-order restitution error of the half-step damping velocity (``softdem._kernel``).
 """
 from __future__ import annotations
 
@@ -144,6 +157,12 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
     vn = vpx * nx + vpy * ny + vpz * nz
     qa = math.sqrt(sa * srr) * smm          # sqrt(sqrt(R* alpha) m*), shared by c_n, c_t
     cdn = cn * math.sqrt(e2) * qa
+    # Verlet's error on the Hertz energy along a damped contact does not telescope: it
+    # leaks (dt^2/6) (S_n/m*) c_n v_n^2 per unit time (see "Energy" above); an unbooked
+    # force of that power, -(omega dt)^2/6 times the damping force, cancels it (capped where
+    # omega dt > 0.77, far above any usable step, so that it can never undo the damping)
+    kap = gdt * gdt * sn / (6.0 * smm * smm)
+    fel += (kap if kap < 0.1 else 0.1) * cdn * vn
     fn = fel - cdn * vn
     if clamp and fn < 0.0:
         fn = 0.0
@@ -170,6 +189,9 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
         q_t = 0.5 * sprev * (dd_old - dd)
     else:
         dd = 0.0
+    o0 = h0      # delta_k, in the current tangent plane
+    o1 = h1
+    o2 = h2
     # half-step tangential velocity -> displacement increment
     vhn = vhx * nx + vhy * ny + vhz * nz
     h0 += dt * (vhx - vhn * nx)
@@ -216,19 +238,23 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
         bz = ftz
     else:
         p_t = cdt * (vtx * vtx + vty * vty + vtz * vtz)
-    # spring energy 1/2 S |delta|^2 from (sprev, dd) to (st, dn2), split second-order
-    # (trapezoid) into the stiffness-change part, which the model creates without work
-    # (booked as negative dissipation), and the displacement part, which in a sliding
-    # step is what the spring keeps of the work the tangential force extracted
+    # spring energy 1/2 S |delta|^2 from (sprev, delta_k) to (st, delta_k+1), split into the
+    # stiffness-change part, which the model creates without work (booked as negative
+    # dissipation), and the displacement part, which in a sliding step is what the spring
+    # keeps of the work the tangential force extracted.  The stiffness part is taken as
+    # (1/2) dS delta_k . delta_k+1: with it a sticking step's books close exactly up to the
+    # telescoping G below (the trapezoid (1/4) dS (|delta_k|^2 + |delta_k+1|^2) left
+    # (1/4) dS dt^2 |v_t|^2 per step unbooked)
     dn2 = h0 * h0 + h1 * h1 + h2 * h2
-    q_t -= 0.25 * (st - sprev) * (dd + dn2)
+    q_stiff = 0.5 * (st - sprev) * (o0 * h0 + o1 * h1 + o2 * h2)
+    q_t -= q_stiff
     # G = (dt/2) S_t delta . v_{k+1} (u: the predicted full-step velocity): in a sticking
     # step Verlet's error on the spring energy is G_{k+1} - G_k (it telescopes); a sliding
     # step, whose books close exactly, is given the same term, so that the telescoping
     # survives stick-slip transitions and the ledger stays second order
     gnew = 0.5 * gdt * st * (h0 * ux + h1 * uy + h2 * uz)
     if ft2 > fmax * fmax:
-        q_t -= 0.25 * (st + sprev) * (dn2 - dd)
+        q_t -= 0.5 * (st * dn2 - sprev * dd) - q_stiff
         q_t -= GSIGN * (gnew - gprev)
     return fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gnew
 

@@ -40,7 +40,9 @@ class Ledger:
     energies held now and then.
 
     ``residual = floor_work + lid_work - dissipated - (held - held_initial)``: zero up to
-    the integrator's error, O(dt^2).  The tangential dissipation includes, with a minus
+    the integrator's error, O(dt^2) (along damped normal contacts its leading term is
+    compensated, ``softdem.contact``: "Verlet's leak"; at the default step random clusters close
+    to 1e-4 of the energy that flowed without friction, to 6e-4 (median) with it).  The tangential dissipation includes, with a minus
     sign, the energy the no-slip tangential spring gains when its stiffness grows with the
     overlap (see ``softdem.contact``).
     """

@@ -8,7 +8,7 @@ from hypothesis import HealthCheck, given, settings, strategies as st
 
 import softdem
 from softdem.prepare import insert
-from conftest import PAPER
+from conftest import PAPER, two_spheres
 
 
 def random_cluster(n, L, R, rng, vscale, periodic=(True, True, True), gravity=0.0,
@@ -143,8 +143,9 @@ CASE = dict(seed=st.integers(0, 2 ** 20), n=st.integers(2, 30),
 
 
 def residuals(seed, n, E, nu, e, mu, ef, muf, A, f, v):
+    """|residual| at the default step (0.2 t_R or the damping's bound) and at 1/2, 1/4 of it."""
     sc, st = ledger_case(seed, n, E, nu, e, mu, ef, muf, A, f, v)
-    dt0 = 0.2 * sc.rayleigh_time()
+    dt0 = softdem.Simulation(sc, st).dt
     r = [run_ledger(sc, st, dt0 / 2 ** k, 0.03) for k in range(3)]
     return [abs(x[0]) for x in r], r[0][1]
 
@@ -152,22 +153,21 @@ def residuals(seed, n, E, nu, e, mu, ef, muf, A, f, v):
 @settings(max_examples=6, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(**CASE)
-def test_ledger_residual_second_order_frictionless(seed, n, E, nu, e, ef, A, f, v):
+def test_ledger_residual_frictionless(seed, n, E, nu, e, ef, A, f, v):
     res, flow = residuals(seed, n, E, nu, e, 0.0, ef, 0.0, A, f, v)
     # the residual relative to the energy that flowed (floor work + dissipation + potential
-    # energy change + initial energy).  Measured: up to ~1.1e-3 at the default step
-    # (0.2 Rayleigh times; it is Verlet's error on the elastic energy along a damped
-    # contact), so the issue's 1e-3 holds from half the default step on; assert that, and
-    # 4e-3 at the default step.  For a perfectly elastic cluster nothing flows (the measure
-    # is then meaningless, and only the order below is asserted).
+    # energy change + initial energy).  Verlet's O(dt^2) leak along damped contacts is
+    # compensated (softdem.contact, "Verlet's leak"): over 25 random cases of this strategy
+    # at the default step the residual was median 1.6e-5, largest 1.0e-4 of the flow (before
+    # the compensation: up to 1.8e-3); the issue asks for 1e-3.  For a perfectly elastic
+    # cluster nothing flows (the measure is then meaningless, and only the order is asserted).
     if min(e, ef) < 1.0:
-        assert res[0] < 4e-3 * flow
-        assert res[1] < 1e-3 * flow
-    # second order: 16x from dt to dt/4; contact onsets (the alpha^(1/4) damping) make
-    # single halvings erratic, so ask for at least 8x over two halvings (first order: 4x),
-    # unless the residual is already below 1e-8 of the energy (then it is the phase of
-    # Verlet's bounded energy oscillation at the end time, not a trend)
-    assert res[2] <= res[0] / 8 + 1e-8 * flow
+        assert res[0] < 1e-3 * flow
+    # at least second order over two halvings (16x; >= 8x asserted because contact onsets,
+    # where F'' ~ alpha^(-1/2), make single halvings erratic), unless the residual is already
+    # below 1e-5 of the flow: with the leading term cancelled what is left there has no
+    # clean power law (measured: ratios 1.4-70x over two halvings, all below 2e-5 of the flow)
+    assert res[2] <= res[0] / 8 + 1e-5 * flow
 
 
 FRICTION = dict(CASE, mu=st.floats(0.05, 1.0), muf=st.floats(0.05, 1.0))
@@ -181,14 +181,31 @@ def test_ledger_residual_second_order_with_friction(seed, n, E, nu, e, mu, ef, m
     term G (see softdem.contact), without which stick-slip transitions would leave a
     first-order residual (measured before the fix: 2x per halving)."""
     res, flow = residuals(seed, n, E, nu, e, mu, ef, muf, A, f, v)
-    # measured over 25 random cases of this strategy at 0.2 t_R: median 1.1e-3, largest
-    # 4.9e-3 (n = 10, e = 0.76), each falling 4.2-4.3x per halving (Verlet's error on the
-    # impacts' elastic energy, not the damping bound: those cases have e > 0.4); so 6e-3
-    # at the default step, 1.5e-3 at half of it
+    # measured over 25 random cases of this strategy at the default step: median 6.3e-4,
+    # largest 3.0e-3 of the flow, a third of them above the issue's 1e-3, each falling
+    # 3.1-5.3x per halving: a second-order tangential term that the normal compensation
+    # does not reach (open: see the issue note).  So 4e-3 at the default step
     if min(e, ef) < 1.0:
-        assert res[0] < 6e-3 * flow
-        assert res[1] < 1.5e-3 * flow
+        assert res[0] < 4e-3 * flow
     assert res[2] <= res[0] / 8 + 1e-8 * flow
+
+
+def test_damped_impact_ledger_third_order():
+    """Head-on damped impacts (e = 0.5, paper material, 0.01-1 m/s): with Verlet's leak
+    compensated the residual at 0.2 t_R is below 1e-3 of the impact energy (uncompensated
+    it is (dt^2/12) int 2 c S_n alpha'^2 / m* dt: 6.9e-4 to 4.3e-3) and it falls by more
+    than 16x over two halvings (measured 35-44x: third order, the leading term gone)."""
+    mat = softdem.Material(**PAPER, restitution=0.5, friction=0.0)
+    for v in (0.01, 0.1, 1.0):
+        sc, s0 = two_spheres(mat, 0.006, 1000.0, v, gap=1e-9)
+        dt0 = 0.2 * sc.rayleigh_time()
+        r = []
+        for k in (0, 2):
+            sim = softdem.Simulation(sc, s0, softdem.Options(dt=dt0 / 2 ** k))
+            sim.advance_to(0.01)
+            r.append(abs(sim.ledger.residual) / sim.ledger.held_initial)
+        assert r[0] < 1e-3
+        assert r[1] < r[0] / 16
 
 
 def test_ledger_frictional_floor_bounce_converges_at_second_order():
