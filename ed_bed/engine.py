@@ -491,7 +491,7 @@ def scan_free(i, t, o0, o1, o2, lone, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp,
 
 @njit(inline="always")
 def _finish(i, t, best, kind, partner, pcnt, X, V, RIDE, R, CC, fp, ip, GF, GI,
-            EVT, EVK, EVP, EVC, TREE):
+            EVT, EVK, EVP, EVC, TREE, TT):
     """Add the floor, take-off and lid events to the best so far (absolute time) and schedule."""
     g = fp[F_G]
     if ip[I_FLOOR] and CC[i, 2] == 0:
@@ -522,12 +522,12 @@ def _finish(i, t, best, kind, partner, pcnt, X, V, RIDE, R, CC, fp, ip, GF, GI,
     EVK[i] = kind
     EVP[i] = partner
     EVC[i] = pcnt
-    tree_update(TREE, EVT, i, ip[I_P])
+    tree_update(TREE, TT, best, i, ip[I_P])
 
 
 @njit(inline="always")
 def predict(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-            EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR):
+            EVT, EVK, EVP, EVC, TREE, TT, PT, PP, PC, PK, CNTR):
     """Schedule sphere i's next event (i is at time t). k = -1: full scan of the 27 cells, whose
     best pair event is also kept as i's candidate (PT, PP, PC, PK). k = 0..2: i has just crossed
     into a new cell along axis k (upwards if up).
@@ -576,7 +576,7 @@ def predict(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
         pk = K_CELL
         pp = code
         pc = 0
-    _finish(i, t, tp_, pk, pp, pc, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE)
+    _finish(i, t, tp_, pk, pp, pc, X, V, RIDE, R, CC, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, TT)
 
 
 @njit

@@ -37,7 +37,7 @@ from .rules import collide_held, collide_pair, collide_wall, restitution
 
 @njit
 def init_calendar(t, X, V, TP, RIDE, R, CNT, CC, CELL, HEAD, NXT, PRV, fp, ip, GF, GI,
-                  EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR):
+                  EVT, EVK, EVP, EVC, TREE, TT, PT, PP, PC, PK, CNTR):
     """Assign cells, predict every sphere's first event at time t, build the tree."""
     n = ip[I_N]
     HEAD[:] = -1
@@ -47,9 +47,9 @@ def init_calendar(t, X, V, TP, RIDE, R, CNT, CC, CELL, HEAD, NXT, PRV, fp, ip, G
         link(i, CC, CELL, HEAD, NXT, PRV, GI)
     for i in range(n):
         EVT[i] = np.inf
-    tree_build(TREE, EVT, n, ip[I_P])
+    tree_build(TREE, TT, EVT, n, ip[I_P])
     for i in range(n):
-        predict(i, t, -1, 0, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE,
+        predict(i, t, -1, 0, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, TT,
                 PT, PP, PC, PK, CNTR)
 
 
@@ -105,7 +105,7 @@ def _trace(kind, i, j, t, X, V, RIDE, TRF, TRI, CNTR):
 
 @njit
 def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, HEAD, NXT, PRV,
-               fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, LED, CNTR, DH, DE, WC, diag, TRF, TRI):
+               fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, TT, PT, PP, PC, PK, LED, CNTR, DH, DE, WC, diag, TRF, TRI):
     """Process events up to t_end [s]; returns a ``Status`` code (0: reached t_end)."""
     # borrowed views: no reference counting in the calls below (see _jit.borrow)
     clock = borrow(clock)
@@ -133,6 +133,7 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
     EVP = borrow(EVP)
     EVC = borrow(EVC)
     TREE = borrow(TREE)
+    TT = borrow(TT)
     PT = borrow(PT)
     PP = borrow(PP)
     PC = borrow(PC)
@@ -327,7 +328,7 @@ def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, H
             if who < 0:
                 break
             predict(who, t, axis if q == 0 else -1, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip,
-                    GF, GI, EVT, EVK, EVP, EVC, TREE, PT, PP, PC, PK, CNTR)
+                    GF, GI, EVT, EVK, EVP, EVC, TREE, TT, PT, PP, PC, PK, CNTR)
         if check and second >= 0:
             for q in (i, second):
                 ov = _overlap_check(q, t, X, V, TP, RIDE, R, CC, HEAD, NXT, fp, GF, GI, diag)

@@ -17,7 +17,7 @@ import numpy as np
 
 from . import engine as E
 from ._jit import njit
-from .calendar import tree_size
+from .calendar import tree_build, tree_size
 from .config import (Box, ConstantRestitution, Floor, Options, Scene, State,
                      VelocityDependentRestitution)
 from .loop import init_calendar, run_events
@@ -170,7 +170,7 @@ def _grid(scene: Scene, options: Options):
 
 
 _ARRAYS = ("X", "V", "W", "TP", "TL", "RIDE", "R", "M", "INER", "CNT", "CC", "CELL", "HEAD", "NXT",
-           "PRV", "fp", "ip", "GF", "GI", "EVT", "EVK", "EVP", "EVC", "TREE", "PT", "PP", "PC", "PK", "LED", "CNTR", "DH",
+           "PRV", "fp", "ip", "GF", "GI", "EVT", "EVK", "EVP", "EVC", "TREE", "TT", "PT", "PP", "PC", "PK", "LED", "CNTR", "DH",
            "DE", "WC", "diag", "clock", "TRF", "TRI")
 
 
@@ -199,7 +199,7 @@ class Simulation:
         a = self._a
         init_calendar(state.t, a["X"], a["V"], a["TP"], a["RIDE"], a["R"], a["CNT"], a["CC"],
                       a["CELL"], a["HEAD"], a["NXT"], a["PRV"], a["fp"], a["ip"], a["GF"], a["GI"],
-                      a["EVT"], a["EVK"], a["EVP"], a["EVC"], a["TREE"], a["PT"], a["PP"], a["PC"],
+                      a["EVT"], a["EVK"], a["EVP"], a["EVC"], a["TREE"], a["TT"], a["PT"], a["PP"], a["PC"],
                       a["PK"], a["CNTR"])
 
     # ------------------------------------------------------------------ packing
@@ -260,7 +260,7 @@ class Simulation:
             CELL=np.zeros(n, np.int64), HEAD=-np.ones(ncell, np.int64), NXT=-np.ones(n, np.int64),
             PRV=-np.ones(n, np.int64), fp=fp, ip=ip, GF=GF, GI=GI, EVT=np.full(n, np.inf),
             EVK=np.zeros(n, np.int64), EVP=-np.ones(n, np.int64), EVC=np.zeros(n, np.int64),
-            TREE=-np.ones(2 * p, np.int64), PT=np.full(n, np.inf), PP=-np.ones(n, np.int64),
+            TREE=-np.ones(2 * p, np.int64), TT=np.full(2 * p, np.inf), PT=np.full(n, np.inf), PP=-np.ones(n, np.int64),
             PC=np.zeros(n, np.int64), PK=np.zeros(n, np.int64), LED=np.zeros(E.NL), CNTR=np.zeros(E.NC, np.int64),
             DH=np.zeros(max(nb, 1)), DE=(np.array(edges, float) if edges is not None else np.zeros(2)),
             WC=np.zeros(n, np.int64), diag=np.zeros(8),
@@ -312,7 +312,7 @@ class Simulation:
         st = run_events(t, a["clock"], a["X"], a["V"], a["W"], a["TP"], a["TL"], a["RIDE"], a["R"],
                         a["M"], a["INER"], a["CNT"], a["CC"], a["CELL"], a["HEAD"], a["NXT"], a["PRV"],
                         a["fp"], a["ip"], a["GF"], a["GI"], a["EVT"], a["EVK"], a["EVP"], a["EVC"],
-                        a["TREE"], a["PT"], a["PP"], a["PC"], a["PK"], a["LED"], a["CNTR"], a["DH"], a["DE"], a["WC"], a["diag"],
+                        a["TREE"], a["TT"], a["PT"], a["PP"], a["PC"], a["PK"], a["LED"], a["CNTR"], a["DH"], a["DE"], a["WC"], a["diag"],
                         a["TRF"], a["TRI"])
         if st != E.Status.OK:
             self._raise(int(st))
@@ -433,7 +433,11 @@ class Simulation:
         """Rebuild a simulation saved by ``save``; the continued run is bit-identical."""
         with np.load(os.fspath(path), allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
-            arrays = {k: np.array(z[k]) for k in _ARRAYS}
+            arrays = {k: np.array(z[k]) for k in _ARRAYS if k in z.files or k != "TT"}
+        if "TT" not in arrays:  # saved before the tree kept its node times: rebuild them
+            arrays["TT"] = np.full(arrays["TREE"].size, np.inf)
+            tree_build(arrays["TREE"], arrays["TT"], arrays["EVT"], int(arrays["ip"][E.I_N]),
+                       int(arrays["ip"][E.I_P]))
         if arrays["CNTR"].size < E.NC:  # saved before a counter was added: start it at 0
             arrays["CNTR"] = np.concatenate([arrays["CNTR"], np.zeros(E.NC - arrays["CNTR"].size,
                                                                       np.int64)])

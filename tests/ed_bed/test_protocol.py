@@ -39,7 +39,9 @@ def test_sampling_does_not_change_the_trajectory():
     assert a.ledger.collisions > 100 and a.ledger.riding_entries >= 0
 
 
-def test_save_load_continues_bit_identically(tmp_path):
+@pytest.mark.parametrize("without_node_times", [False, True])
+def test_save_load_continues_bit_identically(tmp_path, without_node_times):
+    """Also from a checkpoint written before the calendar kept its node times (TT)."""
     sc, st = small_bed()
     a = ed_bed.Simulation(sc, st)
     a.advance_to(0.3)
@@ -47,9 +49,13 @@ def test_save_load_continues_bit_identically(tmp_path):
     b.advance_to(0.1)
     p = tmp_path / "ck.npz"
     b.save(p)
+    if without_node_times:
+        with np.load(p) as z:
+            old = {k: z[k] for k in z.files if k != "TT"}
+        np.savez(p, **old)
     c = ed_bed.Simulation.load(p)
     c.advance_to(0.3)
-    for name in ENGINE_ARRAYS:
+    for name in ENGINE_ARRAYS + ("TT",):
         assert np.array_equal(a._a[name], c._a[name]), name
     assert c.ledger.to_dict() == a.ledger.to_dict()
 
@@ -136,3 +142,13 @@ def test_event_storm_is_named_and_bounded():
     sim = ed_bed.Simulation(sc, ed_bed.State.from_arrays(sc, x=[[0.04, 0.04, 0.01]]))
     sim.advance_to(1.0)
     assert sim.sample().riding[0] and sim.ledger.events < 100
+
+
+def test_calendar_node_times_match_the_winners():
+    """Every node of the tree holds its winner's event time (empty leaves: inf)."""
+    sc, st = small_bed()
+    a = ed_bed.Simulation(sc, st)
+    a.advance_to(0.2)
+    tree, tt, evt = a._a["TREE"], a._a["TT"], a._a["EVT"]
+    assert np.array_equal(tt[1:], np.where(tree[1:] >= 0, evt[np.maximum(tree[1:], 0)], np.inf))
+
