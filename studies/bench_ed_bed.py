@@ -16,23 +16,56 @@ one run to the next: compare builds by alternating them, or better by a paired r
 process (two builds as two packages, the same trajectory in each, advanced in alternating
 chunks of 5e4 collisions; the ratio of each pair of chunks is robust where the rates are not).
 
-Measured here, quick bench, runs alternating with the build before the inlining (that build in
-brackets): N = 1000: 3.4-3.7e5 (2.0-2.2e5) collisions per CPU second at 0.1, 2.7-3.0e5
-(2.3e5) at 0.4; N = 10000: 2.7e5 (1.7e5) at 0.1, 2.6e5 (2.1e5) at 0.4. The full bench:
-3.2e5, 2.65e5, 2.5e5, 2.4e5 (4.2-5.9x DynamO at 0.1, 2.9-3.6x at 0.4); the paper bed 7 s in
-54 s wall. Paired in one process: 1.7-1.8x at 0.1, 1.25-1.33x at 0.4. What paid: the
-prediction inlined at its one call site in the event loop, advance and the calendar update
-inlined (an out-of-line call passed 25 arrays, about 175 scalars, and cost a third of the loop
-at 0.1). What did not (paired, within 3%): a lower bound c / (-2 b) skipping the root of pairs
-that cannot beat the best so far (measured before the inlining); the pair time computed without
-branches (b < 0 is a coin toss); skipping the riding test when there is no floor.
+Measured here before this round, quick bench alternating with the build before the inlining
+(in brackets): N = 1000: 3.4-3.7e5 (2.0-2.2e5) collisions per CPU second at 0.1, 2.7-3.0e5
+(2.3e5) at 0.4; N = 10000: 2.7e5 (1.7e5) at 0.1, 2.6e5 (2.1e5) at 0.4; paired 1.7-1.8x at 0.1,
+1.25-1.33x at 0.4. What paid then: the prediction inlined at its one call site in the event
+loop, advance and the calendar update inlined (an out-of-line call passed 25 arrays, about 175
+scalars, and cost a third of the loop at 0.1).
 
-Where the time goes at 0.4 (27 neighbours per scan, 2.3 full scans per collision): the scan
-(before the inlining, perf: 60% of the loop), and most of it the walk over 27 cells and their
-linked lists rather than the arithmetic. Kernels timed alone (N = 1000, 0.4): through the cells
-830-890 ns; per-cell contiguous slots 900-980 ns, or 710-780 ns with the branch-free pair
-time; the same 28 neighbours gathered into one contiguous list 320-410 ns. So a layout that
-avoids walking 27 cells per scan (a maintained neighbour list) is what is left to gain at 0.4.
+This round: the calendar keeps each node's event time beside its index (``ed_bed.calendar``).
+Paired in one process, 10 chunks of 5e4 collisions, bit-identical trajectories: 1.09x
+(N = 1000, 0.1), 1.05x (1000, 0.4), 1.13x (10000, 0.1), 1.08x (10000, 0.4); the paper bed
+1.04x (10 chunks of 0.1 s, sampled every 1 ms). Quick benches alternating with the build before
+it (in brackets), two rounds each, while another benchmark shared the machine: N = 1000:
+3.0-3.8e5 (2.6-2.7e5) at 0.1, 2.3-2.65e5 (2.2e5) at 0.4; N = 10000: 2.2-2.3e5 (2.0-2.65e5) at
+0.1, 2.0-2.1e5 (2.1-2.45e5) at 0.4: at this noise only the paired ratios say anything. The full
+bench: 2.9e5, 2.3e5, 2.2e5, 2.0e5 (3.7-5.3x DynamO at 0.1, 2.5-3.1x at 0.4); the paper bed 7 s
+in 62 s wall (66 s for the build before, run just before it; 81 s inside the full bench, under
+load; 54 s last round).
+
+Where the time goes at 0.4 (27 neighbours per scan, 2.3 full scans per collision): the scan, and
+in it the pair arithmetic and its branches, not the walk. Kernels timed alone (N = 1000, 0.4,
+all spheres scanned once): walking the 27 cells and their lists 195 ns, with the loads of the
+neighbours' states 415 ns, the whole scan 900-1150 ns (the machine's load varies); the same 26
+neighbours from a contiguous per-sphere index list 910 ns. (The earlier figure of 320-410 ns for
+"one contiguous list" had the neighbours' states copied into it, which no list can keep: they
+change at every collision of the neighbour.) What did not pay, paired against the build of the
+time unless said otherwise:
+
+- Near-neighbour lists (Donev, Torquato & Stillinger 2005) with box shells: a sphere's list holds
+  the spheres whose shells (its reference position +- skin/2 per axis) come within contact; the
+  shell exit (x, y linear, z quadratic, as the cell crossings) rebuilds its list from cells of
+  d + skin at the reference positions and keeps the lists symmetric; no cell crossings. Skin
+  0.5 d: 1.29x at N = 1000, 0.4, but 0.87x at N = 10000, 0.4 and 0.28x at 0.1. Shell exits per
+  collision at 0.4: 1.0, 0.39, 0.21, 0.11 for skins 0.2, 0.4, 0.6, 0.9 d (lists of 7, 12, 18,
+  35); at 0.1: 14.6, 7.1, 4.6, 3.0 against 2.66 cell crossings, each a rebuild. At 0.1 the free
+  path (about d) outruns any skin a list can afford.
+- Per-sphere lists of the 27-cell neighbourhood, kept symmetric at each crossing (the far layer
+  dropped, the new layer added; no extra events): 0.97x at 0.4, 0.87-0.97x at 0.1.
+- A two-pass scan: the neighbours' relative states gathered into a scratch buffer, then the pair
+  times branch-free and vectorised (vsqrtpd, vdivpd on ymm) and an argmin: kernel alone 1.0x at
+  0.4, 0.65x at 0.1. Positions, velocities, times and radii packed in one 64-byte row per sphere:
+  kernel alone 0-5% slower.
+- Spatial renumbering of the spheres by cell for N = 10000: its upper bound, the same state
+  started sorted by cell against shuffled, is 0% at 0.1 and 7% at 0.4; the bench's lattice start
+  is already in cell order. Not done: every sphere index of the public API would need a mapping.
+- Reference counting: the event loop's body has no NRT calls left; collide_pair and collide_wall
+  keep 11 per collision, each a null test on a borrowed array (under 1%).
+Earlier rounds (paired, within 3%): a lower bound c / (-2 b) skipping the root of pairs that
+cannot beat the best so far; the pair time computed without branches; skipping the riding test
+when there is no floor; per-cell contiguous slots instead of the linked lists (kernel alone
+900-980 ns against 830-890).
 """
 from __future__ import annotations
 
