@@ -29,8 +29,8 @@ residual is the integrator's error on the elastic energy, O(dt^2).
 Parallelism: the force loop runs over ``chunks`` (contiguous row ranges with equal
 estimated work: entries plus contacts weighted by their cost, ``neighbours.rebuild``),
 each writing its own force buffer and ledger partials, summed afterwards in a fixed
-order, so there is no race and the arithmetic does not depend on the thread count.  The
-serial and the parallel driver are the same code but for ``range`` / ``prange``.
+order, so there is no race and the arithmetic does not depend on the thread count.  One
+driver (``advance``) runs the chunk loop serially or in parallel (``_chunks``).
 
 Statuses: 0 done, 1 overlap beyond the bound, 2 non-finite value, 3 neighbour list full
 (``out[2]`` holds the needed size; the caller grows the list and calls again: the state
@@ -591,28 +591,68 @@ def _flags(nch):
     return nch > 0, nch < 0
 
 
-# The two drivers below are identical but for range / prange (numba compiles a prange
-# as a range when parallel=False, but one dispatcher cannot cache both variants); what
-# is not a chunk loop is in the helpers above.
+# The chunk loop, serial and parallel: the same code but for range / prange (numba
+# compiles a prange as a range when parallel=False, but one dispatcher cannot cache both
+# variants).  Only this loop is compiled with parallel=True: the step loop around it is
+# one serial driver for both (parfor analysis of the whole driver cost 31 s CPU of the
+# cold compile).  A prange index is unsigned: it is passed to _pass as int64, or numba
+# compiles a second specialization of _pass for it (cold compile, both
+# thread counts: 77 s CPU before these two changes, 57 s after).
+
+@njit
+def _chunks_serial(ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm,
+                   bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic,
+                   prm, iprm, zf, vf, vfh, dtinc, edges, kick, drift):
+    for c in range(fb.shape[0]):
+        _pass(c, ranges[c], ranges[c + 1], forces, finish, pa, pc, ph, start, nbr, hist,
+              esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
+              periodic, prm, iprm, zf, vf, vfh, dtinc, edges, kick, drift)
+
+
+@njit_parallel
+def _chunks_parallel(ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm,
+                     bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic,
+                     prm, iprm, zf, vf, vfh, dtinc, edges, kick, drift):
+    for c in prange(fb.shape[0]):
+        _pass(np.int64(c), ranges[c], ranges[c + 1], forces, finish, pa, pc, ph, start,
+              nbr, hist, esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref,
+              box, periodic, prm, iprm, zf, vf, vfh, dtinc, edges, kick, drift)
+
+
+@njit
+def _chunks(par, ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm,
+            bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm,
+            zf, vf, vfh, dtinc, edges, kick, drift):
+    """_pass over every chunk (rows ranges[c]..ranges[c + 1]), in parallel if ``par``."""
+    if par:
+        _chunks_parallel(ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr,
+                         esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
+                         periodic, prm, iprm, zf, vf, vfh, dtinc, edges, kick, drift)
+    else:
+        _chunks_serial(ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr,
+                       esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
+                       periodic, prm, iprm, zf, vf, vfh, dtinc, edges, kick, drift)
+
+
 # counters = [steps, rebuilds, mid-step flag]: the flag is 1 when the positions have been
 # drifted for step counters[0] but its forces are pending (a rebuild that needed more
 # capacity returns there, and the next call resumes at the rebuild).
 
 @njit
-def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, esmm,
-                   n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds,
-                   fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell, prm, iprm,
-                   edges, counters, led, plast, out):
+def advance(par, nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
+            n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds,
+            fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell, prm, iprm,
+            edges, counters, led, plast, out):
+    """Advance nsteps steps (chunks in parallel if ``par``); returns a status."""
     dt = prm[P_DT]
     nch = fb.shape[0]
     fuse = nch == 1     # see _pass
     yes, no = _flags(nch)
     done = 0
     if counters[2] == 0:
-        for c in range(nch):
-            _pass(c, pbounds[c], pbounds[c + 1], no, no, pa, pc, ph, start, nbr, hist,
-                  esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
-                  periodic, prm, iprm, 0.0, 0.0, 0.0, dt, edges, no, yes)
+        _chunks(par, pbounds, no, no, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
+                fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm,
+                0.0, 0.0, 0.0, dt, edges, no, yes)
         counters[0] += 1
         counters[2] = 1
     while True:
@@ -627,78 +667,31 @@ def advance_serial(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, es
         done += 1
         more = done < nsteps
         fdrift = fuse and more
-        for c in range(nch):
-            _pass(c, bounds[c], bounds[c + 1], yes, fuse, pa, pc, ph, start, nbr, hist, esrr,
-                  esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic,
-                  prm, iprm, zf, vf, vfh, dt, edges, yes, fdrift)
+        _chunks(par, bounds, yes, fuse, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
+                fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm,
+                zf, vf, vfh, dt, edges, yes, fdrift)
         if not fuse:
-            for c in range(nch):
-                _pass(c, pbounds[c], pbounds[c + 1], no, yes, pa, pc, ph, start, nbr,
-                      hist, esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref,
-                      box, periodic, prm, iprm, zf, vf, vfh, dt, edges, yes, more)
-        st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out)
-        if stop:
-            return st
-
-
-@njit_parallel
-def advance_parallel(nsteps, pa, pc, pv, ph, ids, xref, start, nbr, hist, esrr, esmm,
-                     n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds,
-                     fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell, prm, iprm,
-                     edges, counters, led, plast, out):
-    dt = prm[P_DT]
-    nch = fb.shape[0]
-    fuse = nch == 1     # see _pass
-    yes, no = _flags(nch)
-    done = 0
-    if counters[2] == 0:
-        for c in prange(nch):
-            _pass(c, pbounds[c], pbounds[c + 1], no, no, pa, pc, ph, start, nbr, hist,
-                  esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
-                  periodic, prm, iprm, 0.0, 0.0, 0.0, dt, edges, no, yes)
-        counters[0] += 1
-        counters[2] = 1
-    while True:
-        need = _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start,
-                               n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, dmax,
-                               box, periodic, ncell, prm, counters)
-        if need > 0:
-            out[0] = done
-            out[2] = need
-            return OVERFLOW
-        zf, vf, vfh = _floor_step(prm, iprm, counters, dt)
-        done += 1
-        more = done < nsteps
-        fdrift = fuse and more
-        for c in prange(nch):
-            _pass(c, bounds[c], bounds[c + 1], yes, fuse, pa, pc, ph, start, nbr, hist, esrr,
-                  esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic,
-                  prm, iprm, zf, vf, vfh, dt, edges, yes, fdrift)
-        if not fuse:
-            for c in prange(nch):
-                _pass(c, pbounds[c], pbounds[c + 1], no, yes, pa, pc, ph, start, nbr,
-                      hist, esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref,
-                      box, periodic, prm, iprm, zf, vf, vfh, dt, edges, yes, more)
+            _chunks(par, pbounds, no, yes, pa, pc, ph, start, nbr, hist, esrr, esmm,
+                    bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
+                    iprm, zf, vf, vfh, dt, edges, yes, more)
         st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out)
         if stop:
             return st
 
 
 @njit
-def initial_forces(pa, pc, pv, ph, xref, start, nbr, hist, esrr, esmm, bounds, pbounds,
+def initial_forces(pa, pc, ph, xref, start, nbr, hist, esrr, esmm, bounds, pbounds,
                    fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, prm, iprm, edges,
                    t, plast, out):
     """Forces at the current state (no history increment, v_p = v), for the first step."""
     zf, vf = _floor_at(prm, iprm, t)
     nch = fb.shape[0]
     yes, no = _flags(nch)
-    for c in range(nch):
-        _pass(c, bounds[c], bounds[c + 1], yes, no, pa, pc, ph, start, nbr, hist, esrr,
-              esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
-              iprm, zf, vf, vf, 0.0, edges, no, no)
-    for c in range(nch):
-        _pass(c, pbounds[c], pbounds[c + 1], no, yes, pa, pc, ph, start, nbr, hist, esrr,
-              esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
-              iprm, zf, vf, vf, 0.0, edges, no, no)
+    _chunks(no, bounds, yes, no, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
+            pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm, zf, vf, vf,
+            0.0, edges, no, no)
+    _chunks(no, pbounds, no, yes, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
+            fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm, zf, vf,
+            vf, 0.0, edges, no, no)
     _collect(acc, acc2, plast)
     return _check_diag(diag, bad, out)

@@ -102,7 +102,7 @@ class Simulation:
         # the first force evaluation must not alter the given history (its Coulomb check
         # sees full-step velocities): keep the history as given
         hist0, ph0 = self.hist.copy(), self.ph.copy()
-        st = K.initial_forces(self.pa, self.pc, self.pv, self.ph, self.xref, self.start,
+        st = K.initial_forces(self.pa, self.pc, self.ph, self.xref, self.start,
                               self.nbr, self.hist, self.esrr, self.esmm, self.bounds,
                               self.pbounds, self.fb, self.pfb, self.acc, self.acc2, self.dh,
                               self.diag, self.bad,
@@ -198,7 +198,6 @@ class Simulation:
         self.diag = np.zeros((nch, 4))
         self.bad = np.full(nch, -1, np.int64)
         self.dmax = np.zeros(nch)
-        self.pv = np.zeros((n, 6))
         self.xref = np.zeros((n, 3))
         self.counters = np.zeros(3, np.int64)
         self.led = np.zeros(K.NPOW)
@@ -276,19 +275,18 @@ class Simulation:
             raise ValueError(f"advance_to(t = {t!r}): allowed t >= the current time {self.t!r}")
         if nsteps == 0:
             return 0
-        kern = K.advance_parallel if self.threads > 1 else K.advance_serial
         prev = numba.get_num_threads()
         numba.set_num_threads(self.threads)
         try:
             while nsteps > 0:
-                st = kern(nsteps, self.pa, self.pc, self.pv, self.ph, self.ids, self.xref,
-                          self.start, self.nbr, self.hist, self.esrr, self.esmm,
-                          self.n_start, self.n_nbr, self.n_hist, self.perm, self.inv,
-                          self.cell, self.cstart, self.tmp, self.bounds, self.pbounds,
-                          self.fb, self.pfb, self.acc, self.acc2, self.dh, self.diag,
-                          self.bad, self.dmax,
-                          self.box, self.periodic, self.ncell, self.prm, self.iprm,
-                          self.edges, self.counters, self.led, self.plast, self.out)
+                st = K.advance(self.threads > 1, nsteps, self.pa, self.pc, self.ph,
+                               self.ids, self.xref, self.start, self.nbr, self.hist, self.esrr,
+                               self.esmm, self.n_start, self.n_nbr, self.n_hist, self.perm,
+                               self.inv, self.cell, self.cstart, self.tmp, self.bounds,
+                               self.pbounds, self.fb, self.pfb, self.acc, self.acc2, self.dh,
+                               self.diag, self.bad, self.dmax, self.box, self.periodic,
+                               self.ncell, self.prm, self.iprm, self.edges, self.counters,
+                               self.led, self.plast, self.out)
                 nsteps -= int(self.out[0])
                 if st == K.OVERFLOW:
                     need = int(self.out[2])
