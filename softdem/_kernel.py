@@ -152,8 +152,11 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
             qax = 0.0
             qay = 0.0
             qaz = 0.0
-            for k in range(start[a], start[a + 1]):
-                b = nbr[k]
+            # unsigned entry and particle indices: numba emits no negative-index wraparound
+            # for them (3 instructions per array access of the entry loop; A/B 1.07-1.09x
+            # on one thread at dt = 1e-5, same process, alternated)
+            for k in range(np.uint64(start[a]), np.uint64(start[a + 1])):
+                b = np.uint64(nbr[k])
                 dx = xa - pa[b, 0]
                 dy = ya - pa[b, 1]
                 dz = za - pa[b, 2]
