@@ -599,8 +599,8 @@ def _flags(nch):
 # variants).  Only this loop is compiled with parallel=True: the step loop around it is
 # one serial driver for both (parfor analysis of the whole driver cost 31 s CPU of the
 # cold compile).  A prange index is unsigned: it is passed to _pass as int64, or numba
-# compiles a second specialization of _pass for it (cold compile, both
-# thread counts: 77 s CPU before these two changes, 57 s after).
+# compiles a second specialization of _pass for it (cold compile of both thread counts,
+# measured back to back: 68 s CPU before these two changes, 39 s after).
 
 @njit
 def _chunks_serial(ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm,
