@@ -15,6 +15,13 @@ same scene (settle, then vibrate ``--duration`` at dt = 1e-5 on one process) in 
 session and prints the ratio, because these machines (2 cores shared with other jobs) are
 too noisy for figures taken at different times.  Reference on this machine: LIGGGHTS
 4.1e6 particle-steps/s at dt = 1e-5; targets 1.5x on one thread, 2.5x on two.
+
+Measured (2026-12-12, ``--vs-liggghts --repeat 3``, twice, nothing else of ours running; the
+host was slow: LIGGGHTS gave 2.94e6 and 2.97e6): softdem 3.50e6 / 3.69e6 on one thread (1.19x
+/ 1.24x), 4.62e6 / 5.60e6 on two (1.57x / 1.89x); dt = 1e-6: 4.21e6 / 5.30e6. In a calm moment,
+in-process, best of 5 over 500 steps: 7.77e6 and 1.056e7.  Where a step goes (perf): the
+force loop ~80% (index arithmetic and stack spills more than memory: the particle rows fit in
+L2), the second kick, ledger and drift ~17%, the list rebuild ~3%.
 """
 from __future__ import annotations
 
