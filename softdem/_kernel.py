@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit, njit_parallel, prange
+from ._jit import njit, njit_inline, njit_parallel, prange
 from .contact import hertz_mindlin
 from .neighbours import rebuild, X, V, W, F, T, R_, M_, IM_, II_
 
@@ -62,6 +62,13 @@ NB = 15         # force buffer: force, torque, damping normal force, booked tang
 A_FLOOR, A_PPN, A_PPT, A_PFN, A_PFT, A_QPPT, A_QPFT, A_FFLOOR, A_FLID = range(9)
 NACC = 9
 NPOW = 5        # the first five are powers
+
+
+@njit_inline
+def _n_cross(nx, ny, nz, fx, fy, fz):
+    """n x f: a tangential force f at the contact point exerts -R (n x f) on a sphere of radius
+    R on either side (the scalars stay in registers: no array crosses the call)."""
+    return ny * fz - nz * fy, nz * fx - nx * fz, nx * fy - ny * fx
 
 
 @njit
@@ -260,9 +267,7 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     fbc[b, 9] -= bx
                     fbc[b, 10] -= by
                     fbc[b, 11] -= bz
-                    cx = ny * bz - nz * by
-                    cy = nz * bx - nx * bz
-                    cz = nx * by - ny * bx
+                    cx, cy, cz = _n_cross(nx, ny, nz, bx, by, bz)
                     qax -= ra * cx
                     qay -= ra * cy
                     qaz -= ra * cz
@@ -275,9 +280,7 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     hist[k, 3] = st
                     hist[k, 4] = gn
                     # torque on both: -R (n x F_t)
-                    cx = ny * ftz - nz * fty
-                    cy = nz * ftx - nx * ftz
-                    cz = nx * fty - ny * ftx
+                    cx, cy, cz = _n_cross(nx, ny, nz, ftx, fty, ftz)
                     tax -= ra * cx
                     tay -= ra * cy
                     taz -= ra * cz
