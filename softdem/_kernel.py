@@ -23,8 +23,11 @@ dissipative force is booked exactly as dt F_k . v_{k+1} after the second kick (p
 particle, so that pair forces need no second pass), and the floor work as
 dt F_floor . s'(t_k).  The ledger adds the end corrections dt/2 (P_0 - P_last) when it is
 read (the first and last steps carry half weight).  Discrete amounts (the spring-energy
-bookings of ``contact.hertz_mindlin``) are added as they occur.  What remains in the
-residual is the integrator's error on the elastic energy, O(dt^2).
+bookings of ``contact.hertz_mindlin``, among them the ends of each sticking run of a
+tangential contact, where Verlet's telescoping spring-energy error stops telescoping) are
+added as they occur.  What remains in the residual is the integrator's error on the elastic
+energy, O(dt^2) (and a small first-order term of the tangent-plane geometry of long,
+spinning pair contacts: ``contact``, "Energy").
 
 Parallelism: the force loop runs over ``chunks`` (contiguous row ranges with equal
 estimated work: entries plus contacts weighted by their cost, ``neighbours.rebuild``),
@@ -224,26 +227,10 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     vhx -= sy * nz - sz * ny
                     vhy -= sz * nx - sx * nz
                     vhz -= sx * ny - sy * nx
-                ux = 0.0
-                uy = 0.0
-                uz = 0.0
-                if rot:
-                    # predicted full-step contact velocity v_h + (dt/2) a_k (ledger term G)
-                    ia, ib_ = pc[a, IM_], pc[b, IM_]
-                    ux = vhx + hdt * (pa[a, F] * ia - pa[b, F] * ib_)
-                    uy = vhy + hdt * (pa[a, F + 1] * ia - pa[b, F + 1] * ib_)
-                    uz = vhz + hdt * (pa[a, F + 2] * ia - pa[b, F + 2] * ib_)
-                    ia, ib_ = hdt * ra * pc[a, II_], hdt * rb * pc[b, II_]
-                    sx = ia * pa[a, T] + ib_ * pa[b, T]
-                    sy = ia * pa[a, T + 1] + ib_ * pa[b, T + 1]
-                    sz = ia * pa[a, T + 2] + ib_ * pa[b, T + 2]
-                    ux -= sy * nz - sz * ny
-                    uy -= sz * nx - sx * nz
-                    uz -= sx * ny - sy * nx
-                (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gn) = hertz_mindlin(
+                (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, stk) = hertz_mindlin(
                     alpha, nx, ny, nz, vhx, vhy, vhz, vhx, vhy, vhz,
                     hist[k, 0], hist[k, 1], hist[k, 2], hist[k, 3],
-                    esrr[k], esmm[k], e2, g8, cn, ct, mu, clamp, dtinc, ux, uy, uz, hist[k, 4], gdt)
+                    esrr[k], esmm[k], e2, g8, cn, ct, mu, clamp, dtinc, hist[k, 4], gdt)
                 fx = fn * nx + ftx
                 fy = fn * ny + fty
                 fz = fn * nz + ftz
@@ -278,7 +265,7 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     hist[k, 1] = h1
                     hist[k, 2] = h2
                     hist[k, 3] = st
-                    hist[k, 4] = gn
+                    hist[k, 4] = stk
                     # torque on both: -R (n x F_t)
                     cx, cy, cz = _n_cross(nx, ny, nz, ftx, fty, ftz)
                     tax -= ra * cx
@@ -369,16 +356,11 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     if rot:
                         vhx -= sg * ra * pa[a, W + 1]
                         vhy += sg * ra * pa[a, W]
-                    ux = 0.0
-                    uy = 0.0
-                    if rot:
-                        ux = vhx + hdt * (pa[a, F] * pc[a, IM_] - sg * ra * pc[a, II_] * pa[a, T + 1])
-                        uy = vhy + hdt * (pa[a, F + 1] * pc[a, IM_] + sg * ra * pc[a, II_] * pa[a, T])
-                    (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gn) = hertz_mindlin(
+                    (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, stk) = hertz_mindlin(
                         alpha, 0.0, 0.0, sg, vhx, vhy, vhz, vhx, vhy, vhz,
                         ph[a, o], ph[a, o + 1], ph[a, o + 2], ph[a, o + 3],
                         math.sqrt(ra), math.sqrt(pc[a, M_]), e2f, g8f, cnf, ctf, muf, clamp, dtinc,
-                        ux, uy, 0.0, ph[a, 8 + side], gdt)
+                        ph[a, 8 + side], gdt)
                     fz = sg * fn + ftz
                     pfb[a, side] += sg * (fn - fel)
                     pfb[a, 2] += bx
@@ -398,7 +380,7 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                         ph[a, o + 1] = h1
                         ph[a, o + 2] = h2
                         ph[a, o + 3] = st
-                        ph[a, 8 + side] = gn
+                        ph[a, 8 + side] = stk
                         # torque -R (n x F_t), n = (0, 0, sg)
                         fbc[a, 3] += ra * sg * fty
                         fbc[a, 4] -= ra * sg * ftx

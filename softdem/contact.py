@@ -61,13 +61,55 @@ and the tangential energy that leaves the spring otherwise: in a sliding step mi
 change of the spring energy (1/2) S_t |delta_t|^2 (so that the sliding loss is the work the
 tangential force extracts minus what the spring keeps), and minus the energy the spring gains
 because S_t changes with alpha at fixed delta_t (the no-slip model is not conservative; this
-part, the integral of (1/2) dS_t/dt |delta_t|^2, taken by the trapezoid rule per step so
-that the ledger stays second order, is booked as negative tangential dissipation).  In a
-sticking step Verlet's error on the spring energy is G_{k+1} - G_k with
-G = (dt/2) S_t delta_t . v_t (it telescopes to the contact's ends, where G = 0); a sliding
-step, whose books close exactly, is given the same term, or every stick-slip transition
-would leave an O(dt) boundary term and the ledger residual would fall only at first order.
-G is stored with the history (``hist[:, 4]``).
+part, the integral of (1/2) dS_t/dt |delta_t|^2, is booked as negative tangential
+dissipation, (1/2) (S_{k+1} - S_k) rot(delta_k) . delta_{k+1} per step).  A sliding step's
+books then close exactly.
+
+*Stick-slip transitions.*  In a sticking step k (spring force F_k = -S_k delta_k, damping
+booked apart) Verlet's error on the spring energy is, from the two half kicks
+(v_k = (v_{k-1/2} + v_{k+1/2}) / 2) and the increment dt v_{k-1/2},
+
+.. math::  r_k = \tfrac{\Delta t}{2}\,\mathrm{rot}(F_{k-1})\cdot v_{k-1/2}
+               - \tfrac{\Delta t}{2}\,F_k\cdot v_{k+1/2} = H_{k-1} - H_k,\qquad
+           H_k = \tfrac{\Delta t}{2}\,\mathrm{rot}(F_k)\cdot v_{k+1/2}
+
+(v: the contact point's relative velocity; F_{k-1} is the spring force of step k-1 whether
+it stuck or slid, a sliding step's spring holding the whole capped force).  So along a
+sticking run the error telescopes and only the run's ends remain: +H at its first step,
+-H after its last.  Both are formed exactly at the step where the contact changes state,
+from the stored history and the half-step velocity of that step,
+H = -(dt/2) S_t(prev) rot(delta_prev) . v_h, and booked there as tangential dissipation:
++H when a sliding (or new) contact sticks, -H when a sticking one slides (a contact starts
+at delta = 0 and, its normal force turning tensile, ends in a "sliding" step with F_t = 0).
+One flag per contact, "stuck at the previous step", is kept with the history
+(``hist[:, 4]``; floor and lid: ``ph[:, 8:10]``).  The -H booked when a run ends uses
+rot(F_k) and v_h formed with n_{k+1} where the error has F_k and n_k: an O(dt^2) error per
+transition (rot(F_k) is used, not F_k: with it the slide-to-stick booking is exact).  (This
+replaces a term G = (dt/2) S_t delta . u with a predicted full-step
+velocity u = v_h + (dt/2) a_k carried through sliding steps: u stands in for v_{k+3/2} with
+an error (dt^2/4) F . a per transition, which was the whole frictional residual.)
+
+Measured, |residual| / (energy that flowed), at the default step, before -> after: a
+periodic 20-sphere cluster (e = 0.44, no gravity) at mu = 0.5 (stick and slip) 1.44e-3 ->
+8.5e-5 (mu = 0: 6.5e-5; mu = 0.02, always sliding: 7.9e-5; mu = 50, always sticking: 7.9e-5
+-> 8.1e-5); 25 random frictional clusters of the ledger tests' strategy (2-30 spheres, a
+vibrating frictional floor, gravity): median 3.7e-4 -> 3.2e-5, largest 4.0e-3 -> 2.2e-4
+(25 hypothesis draws: 1.0e-4 -> 2.3e-5, 9.2e-3 -> 4.6e-4), none above 1e-3 (before: 6 of 25, 5 of the draws).
+
+*What is left* is of the size of the frictionless remainder, plus a first-order term of the
+tangent-plane geometry along sticking runs (derived, and checked by removing it): per step
+-(dt/2) F_t . (s x (n_{k+1} - n_k)) (s = R_i w_i + R_j w_j: the increment's branch vectors
+are formed with n_{k+1}, the work of F_t(k) with n_k) and -(dt/2) (F_t(k) . n_{k+1}) v_n (the
+second half kick of F_t(k), not quite tangent to n_{k+1}, acts on the normal motion, which
+the rotated spring does not see).  Both vanish for the floor (n fixed) and are largest in
+long, spinning pair contacts: at most 2.2e-5 of the flow at the default step (extrapolated
+from the tails of the cases followed to dt/32) (a spinning, shaken 14-sphere case: 1.4e-4, 4.0e-5, 5.8e-6, 1.8e-6,
+8.6e-7 per halving; it was 1.03e-3, 4.4e-4, 3.0e-4, 1.4e-4).  Forming the increment's
+branch vectors with the mid-step normal (from x_{k+1} - (dt/2) v_h) removes the first part;
+booking (dt/2) S_t(prev) (delta_prev . n_{k+1}) v_n per sticking step the second (together:
+the worst case's residual at dt/8, dt/16, dt/32 went from 2.7e-6, 1.4e-6, 7.0e-7 to 8.6e-8,
+1.8e-8, 1.4e-8; the mid-step normal alone: 2.1e-6, 1.1e-6, 5.5e-7); neither is done (the first changes the dynamics, the second would book an integrator error as
+dissipation).
 The normal elastic energy is (2/5) (4/3) E* sqrt(R*) alpha^{5/2}.
 
 **Verlet's leak along a damped contact, and its compensation.**  The work Verlet books for
@@ -96,7 +138,6 @@ __all__ = ["pair_constants", "beta", "hertz_contact_time", "hertz_max_overlap",
            "damped_step_limit", "damping_time_step"]
 
 SQRT56x2 = 2.0 * math.sqrt(5.0 / 6.0)
-GSIGN = 1.0
 
 
 def beta(e):
@@ -131,7 +172,7 @@ def pair_constants(mi, mj, restitution, friction, damping="standard"):
 
 @njit_inline
 def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, sprev,
-                  srr, smm, e2, g8, cn, ct, mu, clamp, dt, ux, uy, uz, gprev, gdt):
+                  srr, smm, e2, g8, cn, ct, mu, clamp, dt, stuck, gdt):
     """One contact, one step.
 
     alpha [m] overlap (> 0); n unit normal (from j to i); vh, vp the contact point's
@@ -139,7 +180,8 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
     [m/s]; h0..h2, sprev the stored delta_t [m] and S_t [N/m]; srr = sqrt(R*) [m^1/2],
     smm = sqrt(m*) [kg^1/2]; e2 = 2E*, g8 = 8G* [Pa]; cn, ct damping coefficients (ct < 0:
     c_t = c_n); mu friction; clamp (bool) normal force clamped at zero; dt [s] the
-    displacement increment's step (0: no increment).
+    displacement increment's step (0: no increment); stuck the contact's flag (nonzero: it
+    stuck at the previous step); gdt [s] the time step (ledger terms).
 
     Returns (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz): normal
     force [N] on i along n (positive repulsive), tangential force on i [N], the new history,
@@ -147,8 +189,8 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
     predicted velocity [W] (damping; sliding work), the discrete tangential energy
     dissipated [J] (spring energy lost by sliding, minus the stiffness-change gain), and the
     "booked" tangential force b [N] whose work is dissipation (the damping force when
-    sticking, the whole tangential force when sliding).  The normal force whose work is
-    dissipation is (fn - fel) n.
+    sticking, the whole tangential force when sliding), and the new flag (1 stuck, 0 slid).
+    The normal force whose work is dissipation is (fn - fel) n.
     """
     sa = math.sqrt(alpha)
     sra = srr * sa
@@ -243,20 +285,24 @@ def hertz_mindlin(alpha, nx, ny, nz, vhx, vhy, vhz, vpx, vpy, vpz, h0, h1, h2, s
     # dissipation), and the displacement part, which in a sliding step is what the spring
     # keeps of the work the tangential force extracted.  The stiffness part is taken as
     # (1/2) dS delta_k . delta_k+1: with it a sticking step's books close exactly up to the
-    # telescoping G below (the trapezoid (1/4) dS (|delta_k|^2 + |delta_k+1|^2) left
+    # telescoping H below (the trapezoid (1/4) dS (|delta_k|^2 + |delta_k+1|^2) left
     # (1/4) dS dt^2 |v_t|^2 per step unbooked)
     dn2 = h0 * h0 + h1 * h1 + h2 * h2
     q_stiff = 0.5 * (st - sprev) * (o0 * h0 + o1 * h1 + o2 * h2)
     q_t -= q_stiff
-    # G = (dt/2) S_t delta . v_{k+1} (u: the predicted full-step velocity): in a sticking
-    # step Verlet's error on the spring energy is G_{k+1} - G_k (it telescopes); a sliding
-    # step, whose books close exactly, is given the same term, so that the telescoping
-    # survives stick-slip transitions and the ledger stays second order
-    gnew = 0.5 * gdt * st * (h0 * ux + h1 * uy + h2 * uz)
+    # H = (dt/2) rot(F^s_k) . v_h: Verlet's spring-energy error telescopes along a sticking
+    # run as H_{k-1} - H_k; a run's ends are booked (see "Energy" above)
+    hv = -0.5 * gdt * sprev * (o0 * vhx + o1 * vhy + o2 * vhz)
     if ft2 > fmax * fmax:
         q_t -= 0.5 * (st * dn2 - sprev * dd) - q_stiff
-        q_t -= GSIGN * (gnew - gprev)
-    return fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, gnew
+        if stuck != 0.0:
+            q_t -= hv        # stick -> slide: the run's last -H
+        flag = 0.0
+    else:
+        if stuck == 0.0:
+            q_t += hv        # slide -> stick: the run's first +H
+        flag = 1.0
+    return fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, flag
 
 
 # ---------------------------------------------------------------- the damping's step bound

@@ -177,17 +177,49 @@ FRICTION = dict(CASE, mu=st.floats(0.05, 1.0), muf=st.floats(0.05, 1.0))
           suppress_health_check=[HealthCheck.too_slow])
 @given(**FRICTION)
 def test_ledger_residual_second_order_with_friction(seed, n, E, nu, e, mu, ef, muf, A, f, v):
-    """With Coulomb sliding too: the sliding steps carry Verlet's telescoping spring-energy
-    term G (see softdem.contact), without which stick-slip transitions would leave a
-    first-order residual (measured before the fix: 2x per halving)."""
+    """With Coulomb sliding too: Verlet's spring-energy error telescopes along each sticking
+    run, and the run's two ends are booked where the contact starts and stops sliding
+    (softdem.contact, "Energy"); before that booking the residual was a clean second-order
+    term at the stick-slip transitions, a third of the cases above 1e-3 of the flow."""
     res, flow = residuals(seed, n, E, nu, e, mu, ef, muf, A, f, v)
-    # measured over 25 random cases of this strategy at the default step: median 6.3e-4,
-    # largest 3.0e-3 of the flow, a third of them above the issue's 1e-3, each falling
-    # 3.1-5.3x per halving: a second-order tangential term that the normal compensation
-    # does not reach (open: see the issue note).  So 4e-3 at the default step
+    # measured over 25 random cases of this strategy at the default step (and 25 of the
+    # hypothesis draws): median 3.2e-5 (2.3e-5), largest 2.2e-4 (4.6e-4) of the flow; before
+    # the transition booking median 3.7e-4 (1.0e-4), largest 4.0e-3 (9.2e-3).  The issue's
+    # figure: 1e-3 at the default step
     if min(e, ef) < 1.0:
-        assert res[0] < 4e-3 * flow
-    assert res[2] <= res[0] / 8 + 1e-8 * flow
+        assert res[0] < 1e-3 * flow
+    # order as for the frictionless clusters (>= 8x over two halvings unless below 1e-5 of the
+    # flow): the transitions' second-order term is gone, and what is left is of the size of
+    # the frictionless remainder (ratios 0.2-60x, no clean power law) plus a derived
+    # first-order term of the tangent-plane geometry (n_{k+1} in the increment's branch
+    # vectors, and the half kick of F_t(k) acting on the normal motion; softdem.contact),
+    # measured at most 2.2e-5 of the flow at the default step (5.5e-6 at a quarter of it)
+    assert res[2] <= res[0] / 8 + 1e-5 * flow
+
+
+def _cluster20(mu):
+    rng = np.random.default_rng(2)
+    mat = softdem.Material(**PAPER, restitution=0.44, friction=mu)
+    return random_cluster(20, 0.04, 0.004, rng, 0.3, material=mat, frac=0.3)
+
+
+def test_ledger_stick_slip_cluster():
+    """20 spheres in a periodic box, e = 0.44, no gravity: with mu = 0.5 (stick and slip) the
+    residual was 1.44e-3 of (dissipation + initial energy) at the default step, 20x that of
+    mu = 0, 0.02 (always sliding) or 50 (always sticking); with the transitions booked it is
+    8.5e-5 (mu = 0: 6.5e-5), and 9e-7, 4.4e-6 at dt/2, dt/4."""
+    for mu in (0.5,):
+        sc, s0 = _cluster20(mu)
+        dt0 = softdem.Simulation(sc, s0).dt
+        r = []
+        for k in (0, 2):
+            sim = softdem.Simulation(sc, s0, softdem.Options(dt=dt0 / 2 ** k))
+            sim.advance_to(0.01)
+            L = sim.ledger
+            r.append(abs(L.residual) / (L.dissipated + L.held_initial))
+        assert L.dissipated_pp_tangential > 0.3 * L.dissipated      # friction matters
+        assert r[0] < 2e-4
+        assert r[1] < r[0] / 8
 
 
 def test_damped_impact_ledger_third_order():
