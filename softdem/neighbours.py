@@ -32,8 +32,8 @@ X, V, W, F, T = 0, 3, 6, 9, 12
 NPA = 15            # pa: x, v, w, f, torque
 R_, M_, IM_, II_ = 0, 1, 2, 3
 NPC = 4             # pc: radius, mass, 1/m, 1/I
-NPH = 10            # ph: floor delta(3), floor S_t, lid delta(3), lid S_t, floor G, lid G
-NH = 5              # per entry history: delta(3), S_t, G (ledger term, see contact.py)
+NPH = 10            # ph: floor delta(3), floor S_t, lid delta(3), lid S_t, floor and lid 'stuck' flags
+NH = 5              # per entry history: delta(3), S_t, 'stuck at the previous step' (ledger, see contact.py)
 CONTACT_COST = 12.0  # work of a contact in the force loop, in distance checks (chunking)
 
 
