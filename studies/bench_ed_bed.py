@@ -62,6 +62,24 @@ time unless said otherwise:
   is already in cell order. Not done: every sphere index of the public API would need a mapping.
 - Reference counting: the event loop's body has no NRT calls left; collide_pair and collide_wall
   keep 11 per collision, each a null test on a borrowed array (under 1%).
+This round (paired against the build of the time, 8 chunks of 5e4-1.5e5 collisions):
+
+- A profile of the event loop (perf with numba's JIT map, N = 1000, 0.4): the pair scan is 76%
+  of the time (the pair arithmetic 58%, the walk over cells and lists 18%), the calendar update
+  5% (8% at N = 10000), everything else under 20%.
+- The second-earliest pair event kept from each full scan, so that a stale event promotes it
+  instead of scanning again (the partner that changed predicts that pair itself): 0.99x. Only
+  39% of the stale events (0.125 of the 0.32 per collision) find their second still valid:
+  between a scan and its event each neighbour collides about once.
+- One walk for both partners of a collision over the union of their neighbourhoods (each
+  neighbour loaded and brought to the event time once for both): 0.985x.
+- Positions, velocities, own times and radii as views of one aligned 64-byte row per sphere
+  (one cache line per neighbour instead of four), N = 10000: 0.976x.
+
+Quiet-machine figures of this round (quick bench, 2 repeats): 5.4e5 and 3.6e5 collisions per
+CPU second at 0.1 (N = 1000, 10000: 9.0-9.8x and 6.1-6.6x DynamO), 3.9e5 and 3.4e5 at 0.4
+(4.8-5.4x and 4.1-4.6x).
+
 Earlier rounds (paired, within 3%): a lower bound c / (-2 b) skipping the root of pairs that
 cannot beat the best so far; the pair time computed without branches; skipping the riding test
 when there is no floor; per-cell contiguous slots instead of the linked lists (kernel alone
