@@ -28,3 +28,10 @@ prange = numba.prange
 import os as _os
 if "NUMBA_THREADING_LAYER" not in _os.environ and "NUMBA_THREADING_LAYER_PRIORITY" not in _os.environ:
     numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
+# OpenMP's idle threads sleep instead of spinning (unless the user set a policy).  A step has
+# two parallel launches; with spinning idle threads every launch waits for a thread that the
+# spinning itself keeps off a busy core.  Measured with another job on this 2-core machine
+# (paper bed, dt = 1e-5, two threads): 0.7-1.4e5 particle-steps/s with the default policy,
+# 1.7-2.7e6 passive (one thread alone: 1.9-2.8e6); an empty parallel launch 1.3 ms against
+# 13 us.  Read by the OpenMP runtime when it starts, i.e. at the first parallel launch.
+_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
