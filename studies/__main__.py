@@ -1,4 +1,4 @@
-"""``python -m studies {quick, breakdown, paper, convergence, stability, bench}``."""
+"""``python -m studies {quick, breakdown, paper, convergence, stability, bench, peer}``."""
 from __future__ import annotations
 
 import importlib
@@ -10,12 +10,14 @@ COMMANDS = {
     "paper": "studies.paper",
     "convergence": "studies.convergence",
     "stability": "studies.stability",
+    "peer": "studies.peers",
 }
 BENCHES = {"softdem": "studies.bench_softdem", "ed_bed": "studies.bench_ed_bed",
            "kinetic": "studies.bench_kinetic"}
 
 USAGE = ("usage: python -m studies {quick,breakdown,paper,convergence,stability} [options]\n"
          "       python -m studies bench {softdem,ed_bed,kinetic} [options]\n"
+         "       python -m studies peer liggghts [options]\n"
          "each command takes --help")
 
 

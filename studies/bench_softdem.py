@@ -29,13 +29,10 @@ import argparse
 import os
 import re
 import resource
-import shutil
-import subprocess
 import tempfile
 import time
 
 LIGGGHTS_REF = 4.1e6
-PEER = os.path.join(os.path.dirname(__file__), "..", "..", "shared", "peers", "liggghts")
 
 
 def _peak_mb():
@@ -62,28 +59,21 @@ def _case(dt, threads, duration, warmup, repeat):
 
 
 def _liggghts(duration, workdir, np_=1, tsettle=1.0):
-    exe = shutil.which("liggghts")
-    if exe is None:
-        return None, "liggghts not installed (apt-get install -y liggghts)"
-    src = os.path.abspath(PEER)
-    if not os.path.isdir(src):
-        return None, f"LIGGGHTS deck not found at {src}"
-    d = os.path.join(workdir, "liggghts")
-    shutil.copytree(src, d)
-    def run(args, log):
-        with open(os.path.join(d, log), "w") as fh:
-            subprocess.run(args, cwd=d, stdout=fh, stderr=subprocess.STDOUT, check=True)
-        return open(os.path.join(d, log)).read()
+    # the deck is run with the helpers of studies.peers (one runner for timing and comparison)
+    from .peers import (LiggghtsMissing, copy_deck, liggghts_executable, run_logged,
+                        settle_command, vibrate_command)
+    try:
+        exe = liggghts_executable()
+    except LiggghtsMissing as exc:
+        return None, str(exc)
+    try:
+        d = copy_deck(os.path.join(workdir, "liggghts"))
+    except FileNotFoundError as exc:
+        return None, str(exc)
     restart = "settled.restart"
-    if not os.path.exists(os.path.join(d, restart)):
-        run([exe, "-in", "in.settle", "-var", "dt", "1e-5", "-var", "restart", restart,
-             "-var", "tsettle", str(tsettle)], "settle.out")
-    cmd = [exe, "-in", "in.vibrate", "-var", "dt", "1e-5", "-var", "A", "0.001", "-var", "f",
-           "100", "-var", "restart", restart, "-var", "tequil", str(duration), "-var", "trec",
-           "0", "-var", "thermoevery", "10000"]
-    if np_ > 1:
-        cmd = ["mpirun", "--allow-run-as-root", "-np", str(np_)] + cmd + ["-var", "px", str(np_)]
-    out = run(cmd, f"vibrate{np_}.out")
+    run_logged(settle_command(exe, 1e-5, restart, tsettle), d, "settle.out")
+    out = run_logged(vibrate_command(exe, 1e-5, 0.001, 100.0, restart, duration, 0,
+                                     thermo_every=10000, ranks=np_), d, f"vibrate{np_}.out")
     m = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", out)
     if not m:
         return None, "could not read LIGGGHTS's loop time"
