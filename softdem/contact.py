@@ -80,7 +80,9 @@ sticking run the error telescopes and only the run's ends remain: +H at its firs
 from the stored history and the half-step velocity of that step,
 H = -(dt/2) S_t(prev) rot(delta_prev) . v_h, and booked there as tangential dissipation:
 +H when a sliding (or new) contact sticks, -H when a sticking one slides (a contact starts
-at delta = 0 and, its normal force turning tensile, ends in a "sliding" step with F_t = 0).
+at delta = 0, and a damped one ends in a "sliding" step with F_t = 0, its normal force turning
+tensile first; an undamped contact, or one that a step jumps out of while sticking, leaves its
+last -H unbooked: (dt/2) F_t . v with |F_t| <= mu F_n at an overlap of order v dt, higher order).
 One flag per contact, "stuck at the previous step", is kept with the history
 (``hist[:, 4]``; floor and lid: ``ph[:, 8:10]``).  The -H booked when a run ends uses
 rot(F_k) and v_h formed with n_{k+1} where the error has F_k and n_k: an O(dt^2) error per

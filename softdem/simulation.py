@@ -28,7 +28,9 @@ from ._jit import njit
 
 __all__ = ["Simulation"]
 
-_FORMAT = 1
+_FORMAT = 2
+# format 1 (before the ledger's stick-slip booking) held the ledger term G where format 2
+# holds each contact's 'stuck at the previous step' flag (hist[:, 4], ph[:, 8:10])
 # arrays that make up the full dynamic state (saved and restored verbatim)
 _DYN = ("pa", "pc", "ph", "ids", "xref", "start", "nbr", "hist", "esrr", "esmm",
         "bounds", "pbounds", "fb", "acc", "dh", "dmax", "counters", "led", "plast",
@@ -454,8 +456,9 @@ class Simulation:
         """Rebuild a Simulation written by ``save``."""
         with np.load(path, allow_pickle=False) as d:
             meta = json.loads(str(d["meta"]))
-            if meta.get("format") != _FORMAT:
-                raise ValueError(f"{path}: not a softdem checkpoint of format {_FORMAT}")
+            fmt = meta.get("format")
+            if fmt not in (1, _FORMAT):
+                raise ValueError(f"{path}: not a softdem checkpoint of format 1 or {_FORMAT}")
             scene = Scene.from_dict(meta["scene"], d["radius"], d["density"])
             opts = Options.from_dict(meta["options"])
             self = cls.__new__(cls)
@@ -473,6 +476,16 @@ class Simulation:
                 self._alloc_list(cap)
             for k in _DYN:
                 setattr(self, k, np.array(d[k]))
+            if fmt == 1:
+                # G -> flag: a contact with a spring is taken as sticking; a contact that was
+                # sliding then books one spurious +-H = (dt/2) F_t . v at its next transition
+                self.hist[:, 4] = (self.hist[:, 3] != 0.0).astype(float)
+                self.ph[:, 8] = (self.ph[:, 3] != 0.0).astype(float)
+                self.ph[:, 9] = (self.ph[:, 7] != 0.0).astype(float)
+                warnings.warn(f"{path}: a format-1 checkpoint (before the ledger's stick-slip "
+                              "booking); the motion continues exactly, the ledger may carry "
+                              "an O(dt) term per contact that was sliding when it was saved",
+                              RuntimeWarning, stacklevel=2)
             self.t_origin = float(meta["t_origin"])
             self.held_initial = float(meta["held_initial"])
             self._pot0 = float(meta["pot0"])

@@ -92,6 +92,33 @@ def test_checkpoint_resume_bit_identical(tmp_path):
     assert a.ledger.rebuilds > 0 and a.ledger.dissipated_pp_tangential != 0   # exercised
 
 
+def test_format1_checkpoint_continues_the_motion_exactly(tmp_path):
+    """A checkpoint of format 1 (the ledger term G where format 2 keeps the 'stuck' flags)
+    loads with a warning; the motion does not depend on the flag, so it continues exactly."""
+    import json
+    sc, st0 = vibrated_bed()
+    a = softdem.Simulation(sc, st0)
+    a.advance_to(0.05)
+    a.save(tmp_path / "new.npz")
+    with np.load(tmp_path / "new.npz") as z:
+        d = {k: np.array(z[k]) for k in z.files}
+    meta = json.loads(str(d["meta"]))
+    meta["format"] = 1
+    d["meta"] = np.array(json.dumps(meta))
+    live = d["hist"][:, 3] != 0.0
+    assert live.any()                           # live tangential springs to convert
+    d["hist"][live, 4] = 1e-9                   # G values, not flags
+    np.savez(tmp_path / "old.npz", **d)
+    with pytest.warns(RuntimeWarning, match="format-1"):
+        b = softdem.Simulation.load(tmp_path / "old.npz")
+    assert set(np.unique(b.hist[:, 4])) <= {0.0, 1.0}
+    a.advance_to(0.08)
+    b.advance_to(0.08)
+    sa, sb = a.sample(), b.sample()
+    for f in ("x", "v", "w"):
+        assert np.array_equal(getattr(sa, f), getattr(sb, f)), f
+
+
 def test_threads_do_not_change_arithmetic():
     sc, st0 = vibrated_bed(40, seed=5)
     out = []
@@ -176,7 +203,7 @@ FRICTION = dict(CASE, mu=st.floats(0.05, 1.0), muf=st.floats(0.05, 1.0))
 @settings(max_examples=6, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
 @given(**FRICTION)
-def test_ledger_residual_second_order_with_friction(seed, n, E, nu, e, mu, ef, muf, A, f, v):
+def test_ledger_residual_with_friction(seed, n, E, nu, e, mu, ef, muf, A, f, v):
     """With Coulomb sliding too: Verlet's spring-energy error telescopes along each sticking
     run, and the run's two ends are booked where the contact starts and stops sliding
     (softdem.contact, "Energy"); before that booking the residual was a clean second-order
