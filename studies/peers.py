@@ -75,6 +75,25 @@ Three parts, one concept (the same bed computed by someone else's code, measured
 8. *Top of the box.* LIGGGHTS has a fixed boundary at z = 1 m with lost atoms ignored;
    softdem's top is open (no sphere comes near 1 m at these drives).
 
+Measured on one oblique impact of two spheres (this scene's material, dt = 1e-5 s, approach
+2 x 0.5 m/s normal and 2 x v_t tangential, a two-sphere LIGGGHTS input beside the deck's
+``common.in``): the normal restitution agrees (0.248 LIGGGHTS, 0.249 softdem); LIGGGHTS's
+tangential impulse is 0.96-0.97 of softdem's when the contact sticks throughout (mu = 100:
+difference 3, or a convention not isolated further), 1.16-1.51 times it when it slides
+(mu = 0.1, v_t / v_n = 1-2: difference 1, the cap), and 0.89-0.97 of it at the paper's
+mu = 0.9 (v_t / v_n = 0.1-2).
+
+Measured on the bed (2026-12-12; 1 mm / 100 Hz, Gamma = 40; 0.5 s transient, 2 s recorded,
+2062 samples, SE from 10 groups of 0.2 s; LIGGGHTS 9 min, softdem 3 min on one core each):
+from the same settled bed, centre of mass 166.58 +- 0.39 mm (softdem) against 167.11 +- 0.40
+mm (-0.9 SE); dense region (z = 0.67-27.2 d) mean eta 0.6160 against 0.6157; Ek and T within
+2 SE in 96% and 98% of its 54 bins, the largest 3.9 and 4.5 SE in the first layer on the
+floor (softdem +9% Ek, +10% T there), bulk T 5.50e-6 against 5.37e-6 J (+2.4%), T/Ek 0.853
+in both; per-bin eta up to 14 SE apart (difference 6). From softdem's own packing
+(``start="shipped"``): centre of mass -0.4 SE, dense mean eta 0.6156 against 0.6157, per-bin
+eta up to 30 SE apart, bulk T +8.7% (Ek, T within 2 SE in 85% and 93% of the bins): most of
+that T difference was the packing, not the contact law.
+
 The dense region of the summary is the set of bins where the two codes' mean eta is at
 least ``DENSE_ETA`` = 0.5 (both tables use the same bins, d/2 wide from the floor's lowest
 position).
