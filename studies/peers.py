@@ -94,6 +94,17 @@ in both; per-bin eta up to 14 SE apart (difference 6). From softdem's own packin
 eta up to 30 SE apart, bulk T +8.7% (Ek, T within 2 SE in 85% and 93% of the bins): most of
 that T difference was the packing, not the contact law.
 
+The one difference beyond the error bars is the first layer on the floor (z = 0.67 d):
+softdem's is hotter, mostly horizontally (Ekx +21%, Eky +19%: 4.1 and 6.1 SE; Ekz +7%, 2.9
+SE). It is not the tangential rules: with friction off in both codes (a copy of the deck with
+mu = 0; 0.5 s + 1 s) the first layers still differ the same way (T +14% / +4.0 SE, Ekx
++36%), where the remaining laws differ by O(0.2%) terms only. It is not a single floor
+contact: one sphere at rest on the floor sits at the analytic Hertz overlap in LIGGGHTS to
+1e-18 m (on the mesh's diagonal edge, at its periodic edge and corner too), and launched by
+the vibrating floor it leaves 0.1-0.3% faster in softdem (the mesh's Euler-integrated
+motion, difference 5), far short of 10% in T. And it exceeds softdem's own spread between two
+packings (Ek, T within 2.8 SE in every dense bin, 0.4-1.6 SE in the first layer). Not found.
+
 The dense region of the summary is the set of bins where the two codes' mean eta is at
 least ``DENSE_ETA`` = 0.5 (both tables use the same bins, d/2 wide from the floor's lowest
 position).
