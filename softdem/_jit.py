@@ -28,10 +28,10 @@ prange = numba.prange
 import os as _os
 if "NUMBA_THREADING_LAYER" not in _os.environ and "NUMBA_THREADING_LAYER_PRIORITY" not in _os.environ:
     numba.config.THREADING_LAYER_PRIORITY = ["omp", "tbb", "workqueue"]
-# OpenMP's idle threads sleep instead of spinning (unless the user set a policy).  A step has
-# two parallel launches; with spinning idle threads every launch waits for a thread that the
-# spinning itself keeps off a busy core.  Measured with another job on this 2-core machine
-# (paper bed, dt = 1e-5, two threads): 0.7-1.4e5 particle-steps/s with the default policy,
-# 1.7-2.7e6 passive (one thread alone: 1.9-2.8e6); an empty parallel launch 1.3 ms against
-# 13 us.  Read by the OpenMP runtime when it starts, i.e. at the first parallel launch.
-_os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# OpenMP's wait policy is left to the user (OMP_WAIT_POLICY): no default suits both kinds of
+# machine.  A step has two parallel launches.  On an idle machine the waiting thread must spin:
+# paper bed, dt = 1e-5, two threads, 4 alternated rounds: 5.8-6.4e6 particle-steps/s ACTIVE
+# (libgomp's default, spin then sleep: 5.6-6.3e6), 1.5-2.6e6 PASSIVE (waking a sleeping
+# thread of this VM costs ~0.2 ms), one thread 4.3-4.6e6.  With another job on the 2 cores
+# a spinning thread keeps its partner off the busy core: 0.7-1.4e5 default, 1.7-2.7e6
+# PASSIVE, one thread 1.9-2.8e6.  ``Simulation`` warns when it sees such a load.

@@ -8,6 +8,7 @@ everything the public layer returns is in the order of the State it was built fr
 from __future__ import annotations
 
 import json
+import os
 import math
 import warnings
 
@@ -70,6 +71,23 @@ def _capacity_bound(r, skin):
     per = ((rc + rmin) / (0.95 * rmin)) ** 3
     n = r.size
     return int(min(n * (n - 1) // 2, n * per / 2.0 + n)) + 16
+
+
+def _warn_if_loaded(threads):
+    """Warn when other jobs seem to hold the cores that ``threads`` would use: the threads of
+    a step wait for each other at every parallel launch, and a waiting thread that spins keeps
+    a descheduled partner off its core (measured here: 20-40x slower than one thread;
+    ``softdem._jit``)."""
+    try:
+        load = os.getloadavg()[0]
+    except OSError:
+        return
+    ncpu = os.cpu_count() or 1
+    if load > ncpu - threads + 1.5 or threads > ncpu:
+        warnings.warn(f"Options.threads = {threads} on a machine with load average {load:.1f} "
+                      f"on {ncpu} cores: the threads will wait for each other; use threads=1, "
+                      "or set OMP_WAIT_POLICY=PASSIVE before starting Python", RuntimeWarning,
+                      stacklevel=3)
 
 
 class Simulation:
@@ -153,6 +171,8 @@ class Simulation:
                                  "(minimum image); reduce Options.skin or enlarge the box")
         self.threads = opts.threads if opts.threads is not None else 1
         self.threads = max(1, min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
+        if self.threads > 1:
+            _warn_if_loaded(self.threads)
         nch = opts.chunks if opts.chunks is not None else self.threads
         self.rot = scene.frictional
         fm = scene.floor_material
