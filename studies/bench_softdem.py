@@ -11,12 +11,15 @@ that every case times the same stage of the run); then the time the pour-and-set
 (``softdem.pour``, seed 2014) unless ``--quick``.
 
 ``--vs-liggghts`` also runs the LIGGGHTS 3.8 deck of ``../shared/peers/liggghts`` on the
-same scene (settle, then vibrate ``--duration`` at dt = 1e-5 on one process) in the same
-session and prints the ratio, because these machines (2 cores shared with other jobs) are
-too noisy for figures taken at different times.  Reference on this machine: LIGGGHTS
+same scene (settled once, then ``--repeat`` windows of ``--duration`` at dt = 1e-5 on one
+process), alternating each LIGGGHTS window with softdem's windows of the same length, and
+prints the ratio of each round and their median, because these machines (2 cores shared
+with other jobs) drift in speed by 1.5x over minutes: only figures taken seconds apart compare.  Reference on this machine: LIGGGHTS
 4.1e6 particle-steps/s at dt = 1e-5; targets 1.5x on one thread, 2.5x on two.
 
-Measured (2026-12-12, ``--vs-liggghts --repeat 3``, twice, nothing else of ours running; the
+Measured (2026-12-12, third session, alternated rounds of 0.03 s, the host slow again: LIGGGHTS
+2.67-2.85e6): softdem/LIGGGHTS 1.10-1.34x on one thread (median 1.30x), 1.77-2.01x on two
+(median 1.79x).  Earlier that day (``--vs-liggghts --repeat 3``, twice, nothing else of ours running; the
 host was slow: LIGGGHTS gave 2.94e6 and 2.97e6): softdem 3.50e6 / 3.69e6 on one thread (1.19x
 / 1.24x), 4.62e6 / 5.60e6 on two (1.57x / 1.89x); dt = 1e-6: 4.21e6 / 5.30e6. In a calm moment,
 in-process, best of 5 over 500 steps: 7.77e6 and 1.056e7.  Where a step goes (perf): the
@@ -39,46 +42,63 @@ def _peak_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
-def _case(dt, threads, duration, warmup, repeat):
+def _bed(dt, threads, warmup):
+    """The settled paper bed vibrating at 1 mm / 100 Hz, advanced through ``warmup`` [s]."""
     import softdem
     scene = softdem.paper_scene(0.001, 100.0)
     state = softdem.State.load(softdem.PAPER_BED_SETTLED)
     sim = softdem.Simulation(scene, state, softdem.Options(dt=dt, threads=threads))
     sim.advance_to(warmup)
-    best = None
-    for _ in range(repeat):
-        s0, t0 = sim.steps, sim.t
-        w0 = time.perf_counter()
-        sim.advance_to(t0 + duration)
-        wall = time.perf_counter() - w0
-        rate = scene.n * (sim.steps - s0) / wall
-        if best is None or rate > best[0]:
-            best = (rate, wall / (sim.t - t0), wall, sim.steps - s0)
+    return sim
+
+
+def _window(sim, duration):
+    """Time ``duration`` [s] of simulated time: (particle-steps/s, wall s per simulated s,
+    wall s, steps)."""
+    s0, t0 = sim.steps, sim.t
+    w0 = time.perf_counter()
+    sim.advance_to(t0 + duration)
+    wall = time.perf_counter() - w0
+    return sim.n * (sim.steps - s0) / wall, wall / (sim.t - t0), wall, sim.steps - s0
+
+
+def _case(dt, threads, duration, warmup, repeat):
+    sim = _bed(dt, threads, warmup)
+    best = max(_window(sim, duration) for _ in range(repeat))
     L = sim.ledger
     return best + (L.residual / max(L.floor_work, 1e-300), L.rebuilds)
 
 
-def _liggghts(duration, workdir, np_=1, tsettle=1.0):
-    # the deck is run with the helpers of studies.peers (one runner for timing and comparison)
-    from .peers import (LiggghtsMissing, copy_deck, liggghts_executable, run_logged,
-                        settle_command, vibrate_command)
-    try:
-        exe = liggghts_executable()
-    except LiggghtsMissing as exc:
-        return None, str(exc)
-    try:
-        d = copy_deck(os.path.join(workdir, "liggghts"))
-    except FileNotFoundError as exc:
-        return None, str(exc)
-    restart = "settled.restart"
-    run_logged(settle_command(exe, 1e-5, restart, tsettle), d, "settle.out")
-    out = run_logged(vibrate_command(exe, 1e-5, 0.001, 100.0, restart, duration, 0,
-                                     thermo_every=10000, ranks=np_), d, f"vibrate{np_}.out")
-    m = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", out)
-    if not m:
-        return None, "could not read LIGGGHTS's loop time"
-    w, p, s, n = m[0]
-    return int(n) * int(s) / float(w), None
+class _Liggghts:
+    """The LIGGGHTS deck settled once in ``workdir``; ``window(duration)`` vibrates the settled
+    bed for ``duration`` [s] at dt = 1e-5 and returns LIGGGHTS's own loop rate
+    (particle-steps/s, start-up excluded).  ``error`` says why it cannot run (then None)."""
+
+    def __init__(self, workdir, tsettle=1.0):
+        # the deck is run with the helpers of studies.peers (one runner for timing and comparison)
+        from .peers import LiggghtsMissing, copy_deck, liggghts_executable, run_logged, settle_command
+        self.error = None
+        try:
+            self.exe = liggghts_executable()
+            self.dir = copy_deck(os.path.join(workdir, "liggghts"))
+        except (LiggghtsMissing, FileNotFoundError) as exc:
+            self.error = str(exc)
+            return
+        self.restart = "settled.restart"
+        run_logged(settle_command(self.exe, 1e-5, self.restart, tsettle), self.dir, "settle.out")
+        self.runs = 0
+
+    def window(self, duration, ranks=1):
+        from .peers import run_logged, vibrate_command
+        self.runs += 1
+        out = run_logged(vibrate_command(self.exe, 1e-5, 0.001, 100.0, self.restart, duration, 0,
+                                         thermo_every=10000, ranks=ranks), self.dir,
+                         f"vibrate{ranks}-{self.runs}.out")
+        m = re.findall(r"Loop time of ([0-9.eE+-]+) on (\d+) procs for (\d+) steps with (\d+) atoms", out)
+        if not m:
+            raise RuntimeError(f"could not read LIGGGHTS's loop time in {self.dir}")
+        w, p, steps, n = m[0]
+        return int(n) * int(steps) / float(w)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -128,16 +148,30 @@ def main(argv: list[str] | None = None) -> int:
         print(f"  settling (softdem.pour, seed 2014, dt = 0.2 t_R): {info['time']:.2f} s simulated "
               f"in {time.perf_counter() - w0:.1f} s wall ({info['steps']} steps), peak RSS {_peak_mb():.0f} MB")
     if args.vs_liggghts:
+        # alternated rounds (LIGGGHTS, then each thread count), so that each ratio compares
+        # windows a few seconds apart: the host's speed drifts by 1.5x over minutes
         with tempfile.TemporaryDirectory() as tmp:
-            lig, err = _liggghts(dur, tmp)
-            if lig is None:
-                print(f"  LIGGGHTS: {err}")
-            else:
-                print(f"  LIGGGHTS 3.8, 1 process, dt = 1e-5: {lig:.3e} particle-steps/s (this session)")
+            lig = _Liggghts(tmp)
+            if lig.error:
+                print(f"  LIGGGHTS: {lig.error}")
+                return 0
+            sims = {th: _bed(1e-5, th, 0.005 if args.quick else 0.02) for th in ths}
+            span = max(1, round(dur / 0.01)) * 0.01
+            ratios = {th: [] for th in ths}
+            print(f"  side by side, dt = 1e-5, {rep} alternated rounds of {span:g} s simulated each:")
+            for r in range(rep):
+                ref = lig.window(span)
+                line = f"    round {r + 1}: LIGGGHTS 3.8, 1 process {ref:.3e}"
                 for th in ths:
-                    if (1e-5, th) in rates:
-                        print(f"  ratio softdem/LIGGGHTS at dt = 1e-5, {th} thread(s): "
-                              f"{rates[(1e-5, th)] / lig:.2f}x (target {1.5 if th == 1 else 2.5}x)")
+                    rate = _window(sims[th], span)[0]
+                    ratios[th].append(rate / ref)
+                    line += f"; softdem {th} thread{'s' if th > 1 else ''} {rate:.3e} ({rate / ref:.2f}x)"
+                print(line)
+            for th in ths:
+                q = sorted(ratios[th])
+                print(f"  ratio softdem/LIGGGHTS, {th} thread{'s' if th > 1 else ''}: median "
+                      f"{q[len(q) // 2]:.2f}x (range {q[0]:.2f}-{q[-1]:.2f}; target "
+                      f"{1.5 if th == 1 else 2.5}x)")
     return 0
 
 
