@@ -76,6 +76,9 @@ This round (paired against the build of the time, 8 chunks of 5e4-1.5e5 collisio
 - Positions, velocities, own times and radii as views of one aligned 64-byte row per sphere
   (one cache line per neighbour instead of four), N = 10000: 0.976x.
 
+- A 4-ary calendar (7 levels at N = 10000 instead of 14, the four children's times side by
+  side; the same winners, bit-identical trajectories over 3e5 collisions): 0.96-0.97x.
+
 Quiet-machine figures of this round (quick bench, 2 repeats): 5.4e5 and 3.6e5 collisions per
 CPU second at 0.1 (N = 1000, 10000: 9.0-9.8x and 6.1-6.6x DynamO), 3.9e5 and 3.4e5 at 0.4
 (4.8-5.4x and 4.1-4.6x).
