@@ -145,23 +145,9 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
         if forces:
             xa, ya, za = pa[a, 0], pa[a, 1], pa[a, 2]
             ra = pc[a, R_]
-            vhax, vhay, vhaz = pa[a, V], pa[a, V + 1], pa[a, V + 2]
-            whax, whay, whaz = pa[a, W], pa[a, W + 1], pa[a, W + 2]
-            fax = 0.0
-            fay = 0.0
-            faz = 0.0
-            tax = 0.0
-            tay = 0.0
-            taz = 0.0
-            dax = 0.0
-            day = 0.0
-            daz = 0.0
-            bax = 0.0
-            bay = 0.0
-            baz = 0.0
-            qax = 0.0
-            qay = 0.0
-            qaz = 0.0
+            # row a's own sums go straight into fbc[a] (a contact is rare among the entries:
+            # 15 accumulators in registers spilled the entry loop's coordinates and box
+            # constants to the stack)
             # unsigned entry and particle indices: numba emits no negative-index wraparound
             # for them (3 instructions per array access of the entry loop; A/B 1.07-1.09x
             # on one thread at dt = 1e-5, same process, alternated)
@@ -189,7 +175,9 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                 rs = ra + rb
                 d2 = dx * dx + dy * dy + dz * dz
                 if d2 >= rs * rs:
-                    if hist[k, 3] != 0.0 or hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0:
+                    # a contact's spring has S_t > 0 from its first step (alpha > 0): S_t alone
+                    # tells a lost contact from an entry that never touched
+                    if hist[k, 3] != 0.0:
                         # contact lost: the energy left in the tangential spring is dissipated
                         qq = 0.5 * hist[k, 3] * (hist[k, 0] ** 2 + hist[k, 1] ** 2 + hist[k, 2] ** 2)
                         qpp += qq
@@ -217,13 +205,13 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                         diag[c, 3] = alpha / min(ra, rb)
                 # relative velocity of the contact point (half-step velocities):
                 # v_i - v_j - (R_i w_i + R_j w_j) x n
-                vhx = vhax - pa[b, V]
-                vhy = vhay - pa[b, V + 1]
-                vhz = vhaz - pa[b, V + 2]
+                vhx = pa[a, V] - pa[b, V]
+                vhy = pa[a, V + 1] - pa[b, V + 1]
+                vhz = pa[a, V + 2] - pa[b, V + 2]
                 if rot:
-                    sx = ra * whax + rb * pa[b, W]
-                    sy = ra * whay + rb * pa[b, W + 1]
-                    sz = ra * whaz + rb * pa[b, W + 2]
+                    sx = ra * pa[a, W] + rb * pa[b, W]
+                    sy = ra * pa[a, W + 1] + rb * pa[b, W + 1]
+                    sz = ra * pa[a, W + 2] + rb * pa[b, W + 2]
                     vhx -= sy * nz - sz * ny
                     vhy -= sz * nx - sx * nz
                     vhz -= sx * ny - sy * nx
@@ -234,30 +222,30 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                 fx = fn * nx + ftx
                 fy = fn * ny + fty
                 fz = fn * nz + ftz
-                fax += fx
-                fay += fy
-                faz += fz
+                fbc[a, 0] += fx
+                fbc[a, 1] += fy
+                fbc[a, 2] += fz
                 fbc[b, 0] -= fx
                 fbc[b, 1] -= fy
                 fbc[b, 2] -= fz
                 fd = fn - fel
-                dax += fd * nx
-                day += fd * ny
-                daz += fd * nz
+                fbc[a, 6] += fd * nx
+                fbc[a, 7] += fd * ny
+                fbc[a, 8] += fd * nz
                 fbc[b, 6] -= fd * nx
                 fbc[b, 7] -= fd * ny
                 fbc[b, 8] -= fd * nz
                 if rot:
-                    bax += bx
-                    bay += by
-                    baz += bz
+                    fbc[a, 9] += bx
+                    fbc[a, 10] += by
+                    fbc[a, 11] += bz
                     fbc[b, 9] -= bx
                     fbc[b, 10] -= by
                     fbc[b, 11] -= bz
                     cx, cy, cz = _n_cross(nx, ny, nz, bx, by, bz)
-                    qax -= ra * cx
-                    qay -= ra * cy
-                    qaz -= ra * cz
+                    fbc[a, 12] -= ra * cx
+                    fbc[a, 13] -= ra * cy
+                    fbc[a, 14] -= ra * cz
                     fbc[b, 12] -= rb * cx
                     fbc[b, 13] -= rb * cy
                     fbc[b, 14] -= rb * cz
@@ -268,9 +256,9 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     hist[k, 4] = stk
                     # torque on both: -R (n x F_t)
                     cx, cy, cz = _n_cross(nx, ny, nz, ftx, fty, ftz)
-                    tax -= ra * cx
-                    tay -= ra * cy
-                    taz -= ra * cz
+                    fbc[a, 3] -= ra * cx
+                    fbc[a, 4] -= ra * cy
+                    fbc[a, 5] -= ra * cz
                     fbc[b, 3] -= rb * cx
                     fbc[b, 4] -= rb * cy
                     fbc[b, 5] -= rb * cz
@@ -293,21 +281,6 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                             uz -= sx * ny - sy * nx
                         pw_ = -(fd * (ux * nx + uy * ny + uz * nz) + bx * ux + by * uy + bz * uz)
                         dh[c, ib] += dtinc * pw_ + q_t
-            fbc[a, 0] += fax
-            fbc[a, 1] += fay
-            fbc[a, 2] += faz
-            fbc[a, 3] += tax
-            fbc[a, 4] += tay
-            fbc[a, 5] += taz
-            fbc[a, 6] += dax
-            fbc[a, 7] += day
-            fbc[a, 8] += daz
-            fbc[a, 9] += bax
-            fbc[a, 10] += bay
-            fbc[a, 11] += baz
-            fbc[a, 12] += qax
-            fbc[a, 13] += qay
-            fbc[a, 14] += qaz
             if has_walls:
                 ra = pc[a, R_]
                 za = pa[a, 2]
