@@ -19,7 +19,15 @@ with other jobs) drift in speed by 1.5x over minutes: only figures taken seconds
 
 Measured (2026-12-12, third session, alternated rounds of 0.03 s, the host slow again: LIGGGHTS
 2.67-2.85e6): softdem/LIGGGHTS 1.10-1.34x on one thread (median 1.30x), 1.77-2.01x on two
-(median 1.79x).  Earlier that day (``--vs-liggghts --repeat 3``, twice, nothing else of ours running; the
+(median 1.79x).  Kernel work of this session, paired in one process against the build before each (one thread):
+row a's own sums written straight into its buffer row instead of 15 register accumulators,
+and its velocities and spins read where a contact needs them (the entry loop's coordinates and
+box constants had been pushed to the stack): 1.078x, 1.042x, with S_t alone telling a lost
+contact 1.093x together.  Measured and not kept: the pass's ledger sums accumulated in memory
+(0.94x: a store-forwarding chain per particle), the bin search inlined (0.95x), min(ra, rb)
+written out (1.00x), the pair constants read from prm at the contact (1.01x), skins of
+0.05-0.5 R (flat within the noise; the default 0.25 R).
+Earlier that day (``--vs-liggghts --repeat 3``, twice, nothing else of ours running; the
 host was slow: LIGGGHTS gave 2.94e6 and 2.97e6): softdem 3.50e6 / 3.69e6 on one thread (1.19x
 / 1.24x), 4.62e6 / 5.60e6 on two (1.57x / 1.89x); dt = 1e-6: 4.21e6 / 5.30e6. In a calm moment,
 in-process, best of 5 over 500 steps: 7.77e6 and 1.056e7.  Where a step goes (perf): the
