@@ -17,9 +17,11 @@ prints the ratio of each round and their median, because these machines (2 cores
 with other jobs) drift in speed by 1.5x over minutes: only figures taken seconds apart compare.  Reference on this machine: LIGGGHTS
 4.1e6 particle-steps/s at dt = 1e-5; targets 1.5x on one thread, 2.5x on two.
 
-Measured (2026-12-12, third session, alternated rounds of 0.03 s, the host slow again: LIGGGHTS
-2.67-2.85e6): softdem/LIGGGHTS 1.10-1.34x on one thread (median 1.30x), 1.77-2.01x on two
-(median 1.79x).  Kernel work of this session, paired in one process against the build before each (one thread):
+Measured (2026-12-12, third session, alternated rounds of 0.03 s): before the kernel work below,
+the host slow (LIGGGHTS 2.67-2.85e6), softdem/LIGGGHTS 1.30x on one thread (median; 1.10-1.34),
+1.79x on two (1.77-2.01).  After it, four runs: one thread 1.52x, 1.61x, 1.36x, 1.11x (medians),
+two threads 1.40x, 2.10x, 1.91x, 1.54x; the last on a fast host (LIGGGHTS 4.9-5.9e6, softdem
+5.5-7.4e6), where LIGGGHTS gains more than softdem.  Kernel work of this session, paired in one process against the build before each (one thread):
 row a's own sums written straight into its buffer row instead of 15 register accumulators,
 and its velocities and spins read where a contact needs them (the entry loop's coordinates and
 box constants had been pushed to the stack): 1.078x, 1.042x, with S_t alone telling a lost
