@@ -74,6 +74,20 @@ def _n_cross(nx, ny, nz, fx, fy, fz):
     return ny * fz - nz * fy, nz * fx - nx * fz, nx * fy - ny * fx
 
 
+@njit_inline
+def _torque_pair(fbc, a, b, q, ra, rb, nx, ny, nz, fx, fy, fz):
+    """A tangential force f at the contact point, n from b to a: the torque -R (n x f) on both
+    spheres, added to columns q..q+2 of rows a and b (the same on either side: f acts on a,
+    -f at the opposite branch vector on b)."""
+    cx, cy, cz = _n_cross(nx, ny, nz, fx, fy, fz)
+    fbc[a, q] -= ra * cx
+    fbc[a, q + 1] -= ra * cy
+    fbc[a, q + 2] -= ra * cz
+    fbc[b, q] -= rb * cx
+    fbc[b, q + 1] -= rb * cy
+    fbc[b, q + 2] -= rb * cz
+
+
 @njit
 def _bin(edges, z):
     if z < edges[0] or z >= edges[edges.shape[0] - 1]:
@@ -242,26 +256,13 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     fbc[b, 9] -= bx
                     fbc[b, 10] -= by
                     fbc[b, 11] -= bz
-                    cx, cy, cz = _n_cross(nx, ny, nz, bx, by, bz)
-                    fbc[a, 12] -= ra * cx
-                    fbc[a, 13] -= ra * cy
-                    fbc[a, 14] -= ra * cz
-                    fbc[b, 12] -= rb * cx
-                    fbc[b, 13] -= rb * cy
-                    fbc[b, 14] -= rb * cz
+                    _torque_pair(fbc, a, b, 12, ra, rb, nx, ny, nz, bx, by, bz)
                     hist[k, 0] = h0
                     hist[k, 1] = h1
                     hist[k, 2] = h2
                     hist[k, 3] = st
                     hist[k, 4] = stk
-                    # torque on both: -R (n x F_t)
-                    cx, cy, cz = _n_cross(nx, ny, nz, ftx, fty, ftz)
-                    fbc[a, 3] -= ra * cx
-                    fbc[a, 4] -= ra * cy
-                    fbc[a, 5] -= ra * cz
-                    fbc[b, 3] -= rb * cx
-                    fbc[b, 4] -= rb * cy
-                    fbc[b, 5] -= rb * cz
+                    _torque_pair(fbc, a, b, 3, ra, rb, nx, ny, nz, ftx, fty, ftz)
                     qpp += q_t
                 if nbin > 0:
                     ib = _bin(edges, za - (ra - 0.5 * alpha) * nz)

@@ -55,9 +55,15 @@ def plot_profiles(tables: dict, path, kinetic: dict | None = None, title=""):
     ax[2].set_xscale("log")
     if gam.size:
         ax[2].set_xlim(gam.min() / 10, gam.max() * 10)
+    return finish_profiles(fig, ax, title, path, legend_size=7)
+
+
+def finish_profiles(fig, ax, title, path, legend_size=8) -> Path:
+    """The common end of a figure of profiles against height: z / d on the first axis,
+    legends and grids on all, the title, saved atomically (``save_figure``)."""
     ax[0].set_ylabel("z / d")
     for a in ax:
-        a.legend(fontsize=7)
+        a.legend(fontsize=legend_size)
         a.grid(alpha=0.3)
     fig.suptitle(title)
     return save_figure(fig, path)

@@ -648,7 +648,7 @@ def compare_liggghts(amplitude=0.001, frequency=100.0, *, transient=0.5, duratio
 
 def plot_comparison(profiles: dict, path, title=""):
     """eta(z) and T(z) of both codes with their standard errors, z in units of d (PNG)."""
-    from .figures import plt, save_figure
+    from .figures import finish_profiles, plt
     fig, ax = plt.subplots(1, 2, figsize=(10, 4.8), sharey=True)
     for (name, t), mk in zip(profiles.items(), ("o-", "s--")):
         z = t["z"] / 0.012
@@ -657,12 +657,7 @@ def plot_comparison(profiles: dict, path, title=""):
     ax[0].set_xlabel("volume fraction eta")
     ax[1].set_xlabel("T (height-and-phase mean removed) [J]")
     ax[1].set_xscale("log")
-    ax[0].set_ylabel("z / d")
-    for a in ax:
-        a.grid(alpha=0.3)
-        a.legend(fontsize=8)
-    fig.suptitle(title)
-    return save_figure(fig, path)
+    return finish_profiles(fig, ax, title, path)
 
 
 def _jsonable(d):
