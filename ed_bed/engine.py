@@ -427,6 +427,7 @@ def scan_free(i, t, o0, o1, o2, lone, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp,
     path. Returns (time, partner, partner's counter, kind, riding_seen); when a riding neighbour
     is met it stops with riding_seen = True and the caller runs ``scan_pairs``."""
     best = np.inf
+    horizon = np.inf
     partner = -1
     pcnt = 0
     g = fp[F_G]
@@ -477,6 +478,10 @@ def scan_free(i, t, o0, o1, o2, lone, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp,
                             c = dx * dx + dy * dy + dz * dz - sig * sig
                             if c <= 0.0:
                                 dt = 0.0
+                            elif c > -2.0 * b * horizon:
+                                # the root is >= c / (-2 b) (disc <= b^2): later than the best
+                                # so far, without the square root and the division
+                                dt = np.inf
                             else:
                                 u2 = ux * ux + uy * uy + uz * uz
                                 disc = b * b - u2 * c
@@ -485,6 +490,9 @@ def scan_free(i, t, o0, o1, o2, lone, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp,
                                 best = t + dt
                                 partner = j
                                 pcnt = CNT[j]
+                                # a margin above best - t, so that the test above rejects only
+                                # what this comparison would (rounding of t + dt and best - t)
+                                horizon = (best - t) * (1.0 + 1e-9) + 1e-15 * abs(best)
                     j = NXT[j]
     return best, partner, pcnt, (K_PAIR if partner >= 0 else K_NONE), False
 
