@@ -427,7 +427,6 @@ def scan_free(i, t, o0, o1, o2, lone, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp,
     path. Returns (time, partner, partner's counter, kind, riding_seen); when a riding neighbour
     is met it stops with riding_seen = True and the caller runs ``scan_pairs``."""
     best = np.inf
-    horizon = np.inf
     partner = -1
     pcnt = 0
     g = fp[F_G]
@@ -473,27 +472,20 @@ def scan_free(i, t, o0, o1, o2, lone, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp,
                         uy = vi1 - V[j, 1]
                         uz = vi2 - (V[j, 2] - g * tau)
                         b = dx * ux + dy * uy + dz * uz
-                        if b < 0.0:
-                            sig = ri + R[j]
-                            c = dx * dx + dy * dy + dz * dz - sig * sig
-                            if c <= 0.0:
-                                dt = 0.0
-                            elif c > -2.0 * b * horizon:
-                                # the root is >= c / (-2 b) (disc <= b^2): later than the best
-                                # so far, without the square root and the division
-                                dt = np.inf
-                            else:
-                                u2 = ux * ux + uy * uy + uz * uz
-                                disc = b * b - u2 * c
-                                dt = c / (-b + math.sqrt(disc)) if disc >= 0.0 else np.inf
-                            if t + dt < best:
-                                best = t + dt
-                                partner = j
-                                pcnt = CNT[j]
-                                # a margin above best - t, so that the test above rejects only
-                                # what this comparison would (rounding of t + dt and best - t)
-                                horizon = (best - t) * (1.0 + 1e-9) + 1e-15 * abs(best)
+                        sig = ri + R[j]
+                        c = dx * dx + dy * dy + dz * dz - sig * sig
+                        u2 = ux * ux + uy * uy + uz * uz
+                        disc = b * b - u2 * c
+                        # branch-free: the root of every pair, kept where approaching and
+                        # meeting (a touching approaching pair, c <= 0, gives 0)
+                        dt = c / (-b + math.sqrt(max(disc, 0.0)))
+                        tj = t + max(dt, 0.0)
+                        tj = tj if (b < 0.0) & (disc >= 0.0) else np.inf
+                        partner = j if tj < best else partner
+                        best = min(tj, best)
                     j = NXT[j]
+    if partner >= 0:
+        pcnt = CNT[partner]
     return best, partner, pcnt, (K_PAIR if partner >= 0 else K_NONE), False
 
 
