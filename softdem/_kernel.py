@@ -30,14 +30,27 @@ energy, O(dt^2) (and a small first-order term of the tangent-plane geometry of l
 spinning pair contacts: ``contact``, "Energy").
 
 Parallelism: the force loop runs over ``chunks`` (contiguous row ranges with equal
-estimated work: entries plus contacts weighted by their cost, ``neighbours.rebuild``),
-each writing its own force buffer and ledger partials, summed afterwards in a fixed
-order, so there is no race and the arithmetic does not depend on the thread count.  One
-driver (``advance``) runs the chunk loop serially or in parallel (``_chunks``).
+estimated work: entries plus contacts weighted by their cost, and chunk 0's share of the
+finishing, ``neighbours.rebuild``), each writing its own force buffer and ledger partials,
+summed afterwards in a fixed order, so there is no race and the arithmetic does not depend
+on the thread count.  A step is two passes: the forces, each chunk finishing and drifting
+the particles only it adds to as it goes, then the finish of the thin layer above each
+chunk boundary, which two chunks add to (``_pass``).  One driver (``advance``) runs them
+serially or in parallel.
+
+The parallel chunks run in one of two ways (``par``).  LAUNCHES opens a parallel region per
+pass, two per step.  REGION (one chunk per thread, OpenMP) opens one region for the whole
+call, in which each thread steps its own chunk and the threads meet at spin barriers
+(``_barrier``): three per step, thread 0 doing the serial parts (the rebuild check, the floor,
+the ledger) between them.  The passes and their order are the same, so the two give the same
+arithmetic.  A region whose threads do not all start (the runtime gave one thread two chunks)
+leaves untouched after a short wait and the call continues with LAUNCHES (``out[6] = 1`` tells
+the caller).
 
 Statuses: 0 done, 1 overlap beyond the bound, 2 non-finite value, 3 neighbour list full
 (``out[2]`` holds the needed size; the caller grows the list and calls again: the state
-is then at a step boundary and untouched).
+is then at a step boundary and untouched), 4 a thread of a parallel region stalled (waited
+about a minute at a barrier).
 """
 from __future__ import annotations
 
@@ -45,11 +58,16 @@ import math
 
 import numpy as np
 
+from ._barrier import NBAR, rendezvous, wait
 from ._jit import njit, njit_inline, njit_parallel, prange
 from .contact import hertz_mindlin
-from .neighbours import rebuild, X, V, W, F, T, R_, M_, IM_, II_
+from .neighbours import rebuild, X, V, W, F, T, R_, M_, IM_, II_, OWN_
 
-OK, OVERLAP, NONFINITE, OVERFLOW = 0, 1, 2, 3
+OK, OVERLAP, NONFINITE, OVERFLOW, STALL = 0, 1, 2, 3, 4
+# par: how the chunks run
+SERIAL, LAUNCHES, REGION = 0, 1, 2
+# si: the shared integers of a long parallel region
+S_STATUS, S_STOP, S_FALLBACK = 0, 1, 2
 
 # prm layout
 P_DT, P_G, P_SKIN, P_OB = 0, 1, 2, 3
@@ -99,29 +117,38 @@ def _bin(edges, z):
 def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
           pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm, zf, vf, vfh,
           dtinc, edges, kick, drift):
-    """One pass over the rows lo..hi: with ``forces`` the contact forces of these rows (chunk
-    c: the rows bounds[c]..bounds[c + 1]) into fb[c], ledger partials into acc[c]; with
-    ``finish`` each particle's step is finished once its force is complete (the buffers of
-    chunks 0..cown hold all of it): sum them (fixed order), add gravity, second half kick;
-    the exact work of the dissipative forces, dt F . v_{k+1}, into acc2[c] (pp normal, pp
-    tangential, pf normal, pf tangential), a non-finite particle index into bad[c]; with
-    ``drift`` (after ``finish``, or alone for the first step of a call) the next step's
-    first half kick and drift and the largest squared displacement since the last rebuild
-    into dmax[c].
+    """One pass over the rows lo..hi.
 
-    Both at once (a single chunk) finish each particle right after its row: in the half
-    list row a is the last to add to particle a, and later rows read only particles b > a,
-    so the finished particle is not read again in the pass (this saves the second pass over
-    the particles).  Several chunks finish in a second pass (over ``pbounds``), after all
-    chunks' forces."""
+    With ``forces``: the contact forces of these rows (chunk c: the rows bounds[c]..
+    bounds[c + 1]) into fb[c], ledger partials into acc[c].  With ``finish``: each particle's
+    step is finished once its force is complete (the buffers of chunks 0..cown hold all of
+    it): sum them (fixed order), add gravity, second half kick; the exact work of the
+    dissipative forces, dt F . v_{k+1}, into acc2[slot] (pp normal, pp tangential, pf normal,
+    pf tangential), a non-finite particle index into bad[slot].  With ``drift`` (after the
+    finish, or alone for the first step of a call): the next step's first half kick and
+    drift, and the largest squared displacement since the last rebuild into dmax[slot].
+    The slot is c in a pass with forces and nch + c in one without, so that the two passes of
+    a step report separately.
+
+    With forces, a chunk finishes and drifts each of its own particles right after its row:
+    in the half list row a is the last row of the chunk to add to particle a, and rows after
+    it read only particles b > a.  That is all of a's force, and nobody reads a again in the
+    pass, if no row of an earlier chunk lists a (then no earlier chunk adds to or reads it,
+    and later chunks' rows read only particles above their own start): the 'own' flag
+    ``pc[a, OWN_]`` of ``neighbours.rebuild``, and every particle of chunk 0.  The others, a
+    layer just above each chunk boundary, are finished by the second pass (``late``: finish
+    without forces, over each chunk's rows but chunk 0's) once all the forces are in.  On
+    one chunk the second pass is empty.  Which pass finishes a particle does not change its
+    arithmetic."""
     n = pa.shape[0]
     nch = fb.shape[0]
     fbc = fb[c]
+    late = finish and not forces     # the second pass of a step
+    slot = c if forces else nch + c
     if forces:
-        # chunk c writes only rows >= lo (half list: b > a >= lo)
-        for i in range(lo, n):
-            for q in range(NB):
-                fbc[i, q] = 0.0
+        # the buffers are all zero here: each particle's rows are cleared where it is
+        # finished (below), which spares a sweep over the whole buffer per pass (10 us of a
+        # 200 us step of the paper bed)
         for q in range(acc.shape[1]):
             acc[c, q] = 0.0
     lx, ly, lz = box[0], box[1], box[2]
@@ -151,7 +178,7 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
     eppt = 0.0
     epfn = 0.0
     epft = 0.0
-    bd = bad[c]
+    bd = bad[slot]
     cown = 0
     while cown + 1 < nch and bounds[cown + 1] <= lo:
         cown += 1
@@ -371,7 +398,15 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                                 uy += sg * ra * hh * pa[a, T] * pc[a, II_]
                             pw_ = -(sg * (fn - fel) * uz + bx * ux + by * uy)
                             dh[c, ib] += dtinc * pw_ + q_t
-        if finish:
+        # which pass finishes (and drifts) particle a: see the docstring
+        if forces:
+            mine = c == 0 or pc[a, OWN_] != 0.0
+        elif late:
+            mine = pc[a, OWN_] == 0.0
+        else:
+            mine = True
+        fin = finish and mine
+        if fin:
             while cown + 1 < nch and bounds[cown + 1] <= a:
                 cown += 1
             im = pc[a, IM_]
@@ -414,7 +449,13 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     eppt += sb * pa[a, V + q] + st * w
                 epft += (pfb[a, 2] * pa[a, V] + pfb[a, 3] * pa[a, V + 1]
                          + pfb[a, 4] * pa[a, W] + pfb[a, 5] * pa[a, W + 1])
-        if drift:
+            # every buffer row that holds something of particle a has now been read (a chunk
+            # u adds to rows >= bounds[u] only, and u <= cown for those): clear them for the
+            # next step's force pass
+            for u in range(cown + 1):
+                for q in range(NB):
+                    fb[u, a, q] = 0.0
+        if drift and mine:
             im = pc[a, IM_]
             d2 = 0.0
             for q in range(3):
@@ -437,13 +478,18 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
         acc[c, A_FFLOOR] = ffl
         acc[c, A_FLID] = fld
     if finish or drift:
-        dmax[c] = dm
+        dmax[slot] = dm
     if finish:
-        bad[c] = bd
-        acc2[c, 0] = eppn
-        acc2[c, 1] = eppt
-        acc2[c, 2] = epfn
-        acc2[c, 3] = epft
+        bad[slot] = bd
+        acc2[slot, 0] = eppn
+        acc2[slot, 1] = eppt
+        acc2[slot, 2] = epfn
+        acc2[slot, 3] = epft
+    elif forces:
+        # a pass that finishes nothing reports nothing
+        bad[slot] = -1
+        for q in range(4):
+            acc2[slot, q] = 0.0
 
 
 @njit
@@ -455,10 +501,11 @@ def _collect(acc, acc2, plast):
         for u in range(1, nch):
             s += acc[u, q]
         plast[q] = s
-    # exact work of the dissipative forces (minus sign: work done on the particles)
+    # exact work of the dissipative forces (minus sign: work done on the particles); acc2
+    # has a slot per chunk and pass (see _pass)
     for q in range(4):
         s = acc2[0, q]
-        for u in range(1, nch):
+        for u in range(1, acc2.shape[0]):
             s += acc2[u, q]
         plast[A_PPN + q] = -s
 
@@ -547,6 +594,15 @@ def _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out):
 
 
 @njit
+def _split_rest(bounds, pbounds):
+    """pbounds: the ranges of the second pass of a step (see _pass): each chunk's own rows
+    but chunk 0's, whose particles are all finished in the force pass."""
+    for c in range(pbounds.shape[0]):
+        pbounds[c] = bounds[c]
+    pbounds[0] = bounds[1]
+
+
+@njit
 def _flags(nch):
     """True and False as run-time booleans for _pass's flags: constant ones would make numba
     compile a specialization of _pass per combination (cold compile 137 s against 50 s)."""
@@ -596,6 +652,80 @@ def _chunks(par, ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esm
                        periodic, prm, iprm, zf, vf, vfh, dtinc, edges, kick, drift)
 
 
+@njit
+def _thread_steps(c, nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
+                  n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds,
+                  fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell, prm, iprm,
+                  edges, counters, led, plast, out, bar, sf, si):
+    """Thread c's share of nsteps steps in one parallel region (chunk c's force and finish
+    passes), the same sequence as ``advance``'s loop; thread 0 does the serial parts."""
+    nth = fb.shape[0]
+    if not rendezvous(bar, nth):
+        si[S_FALLBACK] = 1
+        return
+    dt = prm[P_DT]
+    yes, no = _flags(nth)
+    done = 0
+    while True:
+        if c == 0 and si[S_STOP] == 0:
+            need = _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
+                                   n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp,
+                                   bounds, dmax, box, periodic, ncell, prm, counters)
+            if need > 0:
+                out[0] = done
+                out[2] = need
+                si[S_STATUS] = OVERFLOW
+                si[S_STOP] = 1
+            else:
+                zf, vf, vfh = _floor_step(prm, iprm, counters, dt)
+                sf[0] = zf
+                sf[1] = vf
+                sf[2] = vfh
+                _split_rest(bounds, pbounds)
+        if not wait(bar, nth):
+            si[S_STATUS] = STALL
+            return
+        if si[S_STOP] != 0:
+            return
+        zf = sf[0]
+        vf = sf[1]
+        vfh = sf[2]
+        done += 1
+        more = done < nsteps
+        # the step's two passes through one call site (each call site of _pass is a copy
+        # of it to compile)
+        for ps in range(2):
+            if ps == 0:
+                lo, hi, forces = bounds[c], bounds[c + 1], yes
+            else:
+                lo, hi, forces = pbounds[c], pbounds[c + 1], no
+            _pass(c, lo, hi, forces, yes, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
+                  fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm,
+                  zf, vf, vfh, dt, edges, yes, more)
+            if not wait(bar, nth):
+                si[S_STATUS] = STALL
+                return
+        if c == 0:
+            st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad,
+                                 out)
+            if stop:
+                si[S_STATUS] = st
+                si[S_STOP] = 1
+
+
+@njit_parallel
+def _region(nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start, n_nbr,
+            n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds, fb, pfb, acc, acc2, dh,
+            diag, bad, dmax, box, periodic, ncell, prm, iprm, edges, counters, led, plast, out,
+            bar, sf, si):
+    """One parallel region over the chunks, one per thread (``_thread_steps``)."""
+    for c in prange(fb.shape[0]):
+        _thread_steps(np.int64(c), nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr,
+                      esmm, n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds,
+                      pbounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell,
+                      prm, iprm, edges, counters, led, plast, out, bar, sf, si)
+
+
 # counters = [steps, rebuilds, mid-step flag]: the flag is 1 when the positions have been
 # drifted for step counters[0] but its forces are pending (a rebuild that needed more
 # capacity returns there, and the next call resumes at the rebuild).
@@ -605,18 +735,18 @@ def advance(par, nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
             n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds,
             fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell, prm, iprm,
             edges, counters, led, plast, out):
-    """Advance nsteps steps (chunks in parallel if ``par``); returns a status."""
+    """Advance nsteps steps, the chunks SERIAL or LAUNCHES (see above); returns a status."""
     dt = prm[P_DT]
     nch = fb.shape[0]
-    fuse = nch == 1     # see _pass
     yes, no = _flags(nch)
     done = 0
     if counters[2] == 0:
-        _chunks(par, pbounds, no, no, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
-                fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm,
-                0.0, 0.0, 0.0, dt, edges, no, yes)
+        _chunks(par != SERIAL, bounds, no, no, pa, pc, ph, start, nbr, hist, esrr, esmm,
+                bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
+                iprm, 0.0, 0.0, 0.0, dt, edges, no, yes)
         counters[0] += 1
         counters[2] = 1
+    launch = par != SERIAL
     while True:
         need = _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start,
                                n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, dmax,
@@ -628,17 +758,50 @@ def advance(par, nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
         zf, vf, vfh = _floor_step(prm, iprm, counters, dt)
         done += 1
         more = done < nsteps
-        fdrift = fuse and more
-        _chunks(par, bounds, yes, fuse, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
+        _chunks(launch, bounds, yes, yes, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
                 fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm,
-                zf, vf, vfh, dt, edges, yes, fdrift)
-        if not fuse:
-            _chunks(par, pbounds, no, yes, pa, pc, ph, start, nbr, hist, esrr, esmm,
+                zf, vf, vfh, dt, edges, yes, more)
+        if nch > 1:
+            _split_rest(bounds, pbounds)
+            _chunks(launch, pbounds, no, yes, pa, pc, ph, start, nbr, hist, esrr, esmm,
                     bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
                     iprm, zf, vf, vfh, dt, edges, yes, more)
         st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out)
         if stop:
             return st
+
+
+@njit
+def advance_region(nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
+                   n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds,
+                   fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell, prm, iprm,
+                   edges, counters, led, plast, out):
+    """``advance`` with the chunks as one parallel REGION (one chunk per thread; a separate
+    entry, so that a one-thread run does not compile it); returns a status.  ``out[6] = 1``
+    when the region's threads did not all start: then no step was taken (``out[0] = 0``) and
+    the caller goes on with ``advance``."""
+    dt = prm[P_DT]
+    nch = fb.shape[0]
+    yes, no = _flags(nch)
+    out[6] = 0.0
+    if counters[2] == 0:
+        _chunks(yes, bounds, no, no, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
+                pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm,
+                0.0, 0.0, 0.0, dt, edges, no, yes)
+        counters[0] += 1
+        counters[2] = 1
+    bar = np.zeros(NBAR, np.int64)
+    sf = np.zeros(3)
+    si = np.zeros(3, np.int64)
+    _region(nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start, n_nbr,
+            n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds, fb, pfb, acc, acc2, dh,
+            diag, bad, dmax, box, periodic, ncell, prm, iprm, edges, counters, led, plast,
+            out, bar, sf, si)
+    if si[S_FALLBACK] != 0:
+        out[0] = 0.0
+        out[6] = 1.0
+        return OK
+    return si[S_STATUS]
 
 
 @njit
@@ -649,9 +812,11 @@ def initial_forces(pa, pc, ph, xref, start, nbr, hist, esrr, esmm, bounds, pboun
     zf, vf = _floor_at(prm, iprm, t)
     nch = fb.shape[0]
     yes, no = _flags(nch)
-    _chunks(no, bounds, yes, no, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
+    # the two passes of a step without its kicks and drifts (see _pass)
+    _chunks(no, bounds, yes, yes, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
             pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm, zf, vf, vf,
             0.0, edges, no, no)
+    _split_rest(bounds, pbounds)
     _chunks(no, pbounds, no, yes, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
             fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm, zf, vf,
             vf, 0.0, edges, no, no)

@@ -28,3 +28,7 @@ class EnergyGrowthError(SimulationError):
 
 class NeighbourOverflowError(SimulationError):
     """The neighbour list needed more entries than it could be given."""
+
+
+class ParallelStallError(SimulationError):
+    """A thread of the parallel step loop never reached a barrier (``softdem._barrier``)."""

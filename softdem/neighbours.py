@@ -13,7 +13,8 @@ the last rebuild (checked on the exact next drift, at a step boundary).  A rebui
 4. carries the tangential history of every old entry to the new entry of the same pair
    (the history lives per list entry, so no search happens in the force loop);
 5. splits the rows into chunks of equal estimated work, entries plus contacts weighted
-   by their cost (the force loop's unit of parallel work).
+   by their cost plus the particle's finish (the force loop's unit of parallel work), and
+   flags the particles that only their own chunk adds to.
 
 Capacity is fixed; when the new list does not fit the rebuild returns the needed size
 without touching the old list, and the caller grows the arrays and retries the same
@@ -30,11 +31,12 @@ from ._jit import njit, njit_inline
 # column layout of the particle arrays (see simulation.py)
 X, V, W, F, T = 0, 3, 6, 9, 12
 NPA = 15            # pa: x, v, w, f, torque
-R_, M_, IM_, II_ = 0, 1, 2, 3
-NPC = 4             # pc: radius, mass, 1/m, 1/I
+R_, M_, IM_, II_, OWN_ = 0, 1, 2, 3, 4
+NPC = 5             # pc: radius, mass, 1/m, 1/I, 'own' flag (see 7. in rebuild)
 NPH = 10            # ph: floor delta(3), floor S_t, lid delta(3), lid S_t, floor and lid 'stuck' flags
 NH = 5              # per entry history: delta(3), S_t, 'stuck at the previous step' (ledger, see contact.py)
-CONTACT_COST = 12.0  # work of a contact in the force loop, in distance checks (chunking)
+CONTACT_COST = 3.0   # work of a contact in the force loop, in distance checks (chunking)
+FINISH_COST = 2.5    # finishing and drifting a particle, in distance checks (chunking)
 
 
 def grid_shape(box, periodic, cell):
@@ -243,8 +245,8 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
             rb, mb = pc[b, R_], pc[b, M_]
             pair_srr[k] = math.sqrt(ra * rb / (ra + rb))
             pair_smm[k] = math.sqrt(ma * mb / (ma + mb))
-    # 7. chunks with equal work: per row 1 + its entries + CONTACT_COST per entry in
-    # contact now (a contact costs several times a distance check, and contacts crowd
+    # 7. chunks with equal work: per row 1 + FINISH_COST + its entries + CONTACT_COST per
+    # entry in contact now (a contact costs several distance checks, and contacts crowd
     # where the bed is compressed: equal entries left one chunk with 10x the contacts of
     # the other in the thrown paper bed).  The bounds depend on the state only, not on
     # the thread count.
@@ -252,7 +254,7 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
     wsum = 0.0
     for a in range(n):
         ra = pc[a, R_]
-        w = 1.0 + (start[a + 1] - start[a])
+        w = 1.0 + FINISH_COST + (start[a + 1] - start[a])
         for k in range(start[a], start[a + 1]):
             b = nbr[k]
             dx = pa[a, 0] - pa[b, 0]
@@ -273,4 +275,18 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
     while c <= nch:
         chunk_bounds[c] = n
         c += 1
+    # 8. the 'own' flags: a particle that no row of an earlier chunk lists gets all its
+    # force from its own chunk's rows, so the force pass finishes it right after its row
+    # (``_kernel._pass``); the others (a layer above each chunk boundary) wait for the
+    # second pass.  Chunk 0's particles are all its own.
+    for a in range(n):
+        pc[a, OWN_] = 1.0
+    u = 0
+    for a in range(n):
+        while a >= chunk_bounds[u + 1]:
+            u += 1
+        for k in range(start[a], start[a + 1]):
+            b = nbr[k]
+            if b >= chunk_bounds[u + 1]:
+                pc[b, OWN_] = 0.0
     return 0

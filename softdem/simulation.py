@@ -19,7 +19,7 @@ from . import _kernel as K
 from ._energy import energies as _energies_kernel
 from .contact import damping_time_step, pair_constants
 from .errors import (EnergyGrowthError, NeighbourOverflowError, NonFiniteError,
-                     OverlapError)
+                     OverlapError, ParallelStallError)
 from .ledger import Ledger, Sample
 from .neighbours import NH, NPA, NPC, NPH, grid_shape, rebuild
 from .options import Options
@@ -171,6 +171,7 @@ class Simulation:
                                  "(minimum image); reduce Options.skin or enlarge the box")
         self.threads = opts.threads if opts.threads is not None else 1
         self.threads = max(1, min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
+        self._region = True     # one parallel region per call until its threads fail to meet
         if self.threads > 1:
             _warn_if_loaded(self.threads)
         nch = opts.chunks if opts.chunks is not None else self.threads
@@ -215,11 +216,11 @@ class Simulation:
         self.fb = np.zeros((nch, n, K.NB))
         self.pfb = np.zeros((n, 6))
         self.acc = np.zeros((nch, K.NACC))
-        self.acc2 = np.zeros((nch, 4))
+        self.acc2 = np.zeros((2 * nch, 4))     # a slot per chunk and pass (_kernel._pass)
         self.dh = np.zeros((nch, max(1, int(iprm[K.I_NBIN]))))
         self.diag = np.zeros((nch, 4))
-        self.bad = np.full(nch, -1, np.int64)
-        self.dmax = np.zeros(nch)
+        self.bad = np.full(2 * nch, -1, np.int64)
+        self.dmax = np.zeros(2 * nch)
         self.xref = np.zeros((n, 3))
         self.counters = np.zeros(3, np.int64)
         self.led = np.zeros(K.NPOW)
@@ -301,15 +302,15 @@ class Simulation:
         numba.set_num_threads(self.threads)
         try:
             while nsteps > 0:
-                st = K.advance(self.threads > 1, nsteps, self.pa, self.pc, self.ph,
-                               self.ids, self.xref, self.start, self.nbr, self.hist, self.esrr,
-                               self.esmm, self.n_start, self.n_nbr, self.n_hist, self.perm,
-                               self.inv, self.cell, self.cstart, self.tmp, self.bounds,
-                               self.pbounds, self.fb, self.pfb, self.acc, self.acc2, self.dh,
-                               self.diag, self.bad, self.dmax, self.box, self.periodic,
-                               self.ncell, self.prm, self.iprm, self.edges, self.counters,
-                               self.led, self.plast, self.out)
+                mode = self._par_mode()
+                if mode == K.REGION:
+                    st = K.advance_region(nsteps, *self._kernel_arrays())
+                else:
+                    st = K.advance(mode, nsteps, *self._kernel_arrays())
                 nsteps -= int(self.out[0])
+                if self.out[6] != 0.0:
+                    # the threads of one long region did not all start: one launch per pass
+                    self._region = False
                 if st == K.OVERFLOW:
                     need = int(self.out[2])
                     if need > 50 * self.n * self.n:
@@ -325,10 +326,32 @@ class Simulation:
         self._energy_watchdog()
         return 0
 
+    def _kernel_arrays(self):
+        """The arrays of ``_kernel.advance`` / ``advance_region`` after nsteps, in order."""
+        return (self.pa, self.pc, self.ph, self.ids, self.xref, self.start, self.nbr,
+                self.hist, self.esrr, self.esmm, self.n_start, self.n_nbr, self.n_hist,
+                self.perm, self.inv, self.cell, self.cstart, self.tmp, self.bounds,
+                self.pbounds, self.fb, self.pfb, self.acc, self.acc2, self.dh, self.diag,
+                self.bad, self.dmax, self.box, self.periodic, self.ncell, self.prm, self.iprm,
+                self.edges, self.counters, self.led, self.plast, self.out)
+
+    def _par_mode(self):
+        """How the kernel runs the chunks (``_kernel``: SERIAL, LAUNCHES or REGION)."""
+        if self.threads == 1:
+            return K.SERIAL
+        if self._region and self.fb.shape[0] == self.threads:
+            return K.REGION
+        return K.LAUNCHES
+
     def _raise_status(self, st):
         if st == K.OK:
             return
         t = self.t
+        if st == K.STALL:
+            raise ParallelStallError(
+                f"a thread of the parallel step loop waited about a minute at a barrier at "
+                f"t = {t:.6g} s (the other thread never came): the state is mid-step and "
+                "cannot be continued; run with Options.threads = 1", t=t)
         if st == K.OVERLAP:
             a = int(self.out[3])
             b = int(self.out[4])
@@ -496,6 +519,21 @@ class Simulation:
                 self._alloc_list(cap)
             for k in _DYN:
                 setattr(self, k, np.array(d[k]))
+            if self.pc.shape[1] < NPC:
+                # written before the 'own' flags (neighbours.rebuild): 0 leaves each particle to
+                # the second pass of a step until the next rebuild, which is always safe
+                pc = np.zeros((self.pc.shape[0], NPC))
+                pc[:, :self.pc.shape[1]] = self.pc
+                self.pc = pc
+            # the force buffers are clear between steps (_kernel._pass); a checkpoint written
+            # before that rule holds the last step's forces, which nothing reads again
+            self.fb[:] = 0.0
+            if self.dmax.shape[0] != 2 * self.fb.shape[0]:
+                # written when the step's two passes shared one slot per chunk: the largest
+                # displacement is what counts, in any slot
+                dmax = np.zeros(2 * self.fb.shape[0])
+                dmax[:self.dmax.shape[0]] = self.dmax
+                self.dmax = dmax
             if fmt == 1:
                 # G -> flag: a contact with a spring is taken as sticking; a contact that was
                 # sliding then books one spurious +-H = (dt/2) F_t . v at its next transition

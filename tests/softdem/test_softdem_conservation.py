@@ -92,6 +92,23 @@ def test_checkpoint_resume_bit_identical(tmp_path):
     assert a.ledger.rebuilds > 0 and a.ledger.dissipated_pp_tangential != 0   # exercised
 
 
+def test_checkpoint_resume_bit_identical_on_two_threads(tmp_path):
+    # the same with two chunks on two threads (one parallel region per call, see _kernel)
+    sc, st0 = vibrated_bed()
+    opts = softdem.Options(threads=2, chunks=2)
+    a = softdem.Simulation(sc, st0, opts)
+    a.advance_to(0.03)
+    a.save(tmp_path / "chk.npz")
+    a.advance_to(0.06)
+    b = softdem.Simulation.load(tmp_path / "chk.npz")
+    b.advance_to(0.045)
+    b.advance_to(0.06)
+    sa, sb = a.sample(), b.sample()
+    for f in ("x", "v", "w"):
+        assert np.array_equal(getattr(sa, f), getattr(sb, f)), f
+    assert np.array_equal(np.array(a.led), np.array(b.led))
+
+
 def test_format1_checkpoint_continues_the_motion_exactly(tmp_path):
     """A checkpoint of format 1 (the ledger term G where format 2 keeps the 'stuck' flags)
     loads with a warning; the motion does not depend on the flag, so it continues exactly."""
@@ -119,14 +136,40 @@ def test_format1_checkpoint_continues_the_motion_exactly(tmp_path):
         assert np.array_equal(getattr(sa, f), getattr(sb, f)), f
 
 
-def test_threads_do_not_change_arithmetic():
+@pytest.mark.parametrize("chunks", [2, 3])
+def test_threads_do_not_change_arithmetic(chunks):
+    # the chunks fix the arithmetic; how they run does not change a bit: one thread, two
+    # threads in one long region with barriers (chunks = threads = 2), or a launch per pass
+    # (chunks = 3 on two threads, and the region switched off)
     sc, st0 = vibrated_bed(40, seed=5)
     out = []
-    for th in (1, 2):
-        sim = softdem.Simulation(sc, st0, softdem.Options(threads=th, chunks=2))
+    for th, region in ((1, True), (2, True), (2, False)):
+        sim = softdem.Simulation(sc, st0, softdem.Options(threads=th, chunks=chunks))
+        sim._region = region
         sim.advance_to(0.02)
-        out.append(sim.sample())
-    assert np.array_equal(out[0].x, out[1].x) and np.array_equal(out[0].w, out[1].w)
+        out.append((sim.sample(), np.array(sim.led)))
+    for s, led in out[1:]:
+        assert np.array_equal(out[0][0].x, s.x) and np.array_equal(out[0][0].w, s.w)
+        assert np.array_equal(out[0][1], led)
+
+
+def test_parallel_region_falls_back_when_its_threads_do_not_meet(monkeypatch):
+    # a region whose two chunks land on one thread would wait for itself at the first barrier;
+    # its rendezvous gives up (about a second), leaves the state untouched, and the run goes on
+    # with a launch per pass: the same arithmetic, no hang
+    import numba
+    import softdem.simulation as S
+    sc, st0 = vibrated_bed(40, seed=5)
+    ref = softdem.Simulation(sc, st0, softdem.Options(threads=1, chunks=2))
+    ref.advance_to(0.005)
+    sim = softdem.Simulation(sc, st0, softdem.Options(threads=2, chunks=2))
+    assert sim._par_mode() == S.K.REGION
+    one = numba.set_num_threads
+    monkeypatch.setattr(S.numba, "set_num_threads", lambda k: one(1))
+    sim.advance_to(0.005)
+    assert sim._region is False and sim._par_mode() == S.K.LAUNCHES
+    assert np.array_equal(sim.sample().x, ref.sample().x)
+    assert np.array_equal(np.array(sim.led), np.array(ref.led))
 
 
 def test_state_round_trip_keeps_history(tmp_path):

@@ -1,0 +1,118 @@
+"""A spin barrier for the threads of one long parallel region (private).
+
+Two threads stepping the bed meet three times per step.  Opening a numba parallel region per
+half step costs about 7 us here (an empty ``prange`` over two chunks, OpenMP), which is 10-15% of
+a two-thread step of the paper bed; a barrier inside one region that spans many steps costs a
+cache-line exchange (well under 1 us).  The words live in one int64 array ``bar`` of
+``NBAR`` entries, each on its own cache line:
+
+- ``ARRIVE``: the rendezvous count; a thread that waited too long for the others adds
+  ``POISON``, so that a late one, or one still waiting, gives up too (the region then falls back
+  to one launch per pass, the state untouched: see ``_kernel.advance``);
+- ``COUNT`` and ``GEN``: a generation barrier (the last to arrive resets the count and opens the
+  next generation; the others spin until the generation changes);
+- ``ABORT``: set when a barrier waited far too long (a thread that never comes), so that every
+  thread leaves instead of spinning forever.
+
+The atomic operations are sequentially consistent read-modify-writes and acquire loads, so
+what a thread wrote before a barrier is visible to every thread after it (x86 is TSO; the
+orderings also keep LLVM from moving the ordinary loads and stores across them).
+"""
+from __future__ import annotations
+
+from llvmlite import ir
+from numba.core import cgutils, types
+from numba.extending import intrinsic
+
+from ._jit import njit
+
+ARRIVE, COUNT, GEN, ABORT = 0, 8, 16, 24
+NBAR = 32
+POISON = 1 << 40
+RENDEZVOUS_SPINS = 20_000_000      # about 0.5-1.5 s of pause instructions
+BARRIER_SPINS = 2_000_000_000      # about a minute: only a thread that never comes
+
+
+def _pointer(context, builder, aryty, ary_value, idx):
+    ary = context.make_array(aryty)(context, builder, value=ary_value)
+    return cgutils.get_item_pointer(context, builder, aryty, ary, [idx], wraparound=False)
+
+
+@intrinsic
+def atomic_add(typingctx, arr, idx, val):
+    """arr[idx] += val atomically (int64 array); returns the old value."""
+    sig = types.int64(arr, types.int64, types.int64)
+
+    def codegen(context, builder, sig, args):
+        idx = context.cast(builder, args[1], sig.args[1], types.intp)
+        ptr = _pointer(context, builder, sig.args[0], args[0], idx)
+        return builder.atomic_rmw("add", ptr, args[2], "seq_cst")
+    return sig, codegen
+
+
+@intrinsic
+def atomic_load(typingctx, arr, idx):
+    """arr[idx] read with acquire ordering (int64 array)."""
+    sig = types.int64(arr, types.int64)
+
+    def codegen(context, builder, sig, args):
+        idx = context.cast(builder, args[1], sig.args[1], types.intp)
+        ptr = _pointer(context, builder, sig.args[0], args[0], idx)
+        return builder.load_atomic(ptr, "acquire", 8)
+    return sig, codegen
+
+
+@intrinsic
+def cpu_pause(typingctx):
+    """The x86 ``pause`` hint of a spin-wait loop."""
+    sig = types.void()
+
+    def codegen(context, builder, sig, args):
+        # LLVM's x86 intrinsic (numba's JIT has no inline-assembly parser)
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), []),
+                                            "llvm.x86.sse2.pause")
+        builder.call(fn, [])
+        return context.get_dummy_value()
+    return sig, codegen
+
+
+@njit
+def rendezvous(bar, nth):
+    """All nth threads of the region are running at once; False if they were not within
+    ``RENDEZVOUS_SPINS`` (say, the runtime gave two chunks to one thread), and then the
+    region is poisoned so that every thread leaves it."""
+    if atomic_add(bar, ARRIVE, 1) >= POISON:
+        return False
+    k = 0
+    while True:
+        w = atomic_load(bar, ARRIVE)
+        if w >= POISON:
+            return False
+        if w >= nth:
+            return True
+        cpu_pause()
+        k += 1
+        if k > RENDEZVOUS_SPINS:
+            atomic_add(bar, ARRIVE, POISON)
+            return False
+
+
+@njit
+def wait(bar, nth):
+    """The generation barrier; False if the region was aborted (a thread waited
+    ``BARRIER_SPINS``: it then aborts the region itself)."""
+    gen = atomic_load(bar, GEN)
+    if atomic_add(bar, COUNT, 1) == nth - 1:
+        atomic_add(bar, COUNT, -nth)
+        atomic_add(bar, GEN, 1)
+        return True
+    k = 0
+    while atomic_load(bar, GEN) == gen:
+        if atomic_load(bar, ABORT) != 0:
+            return False
+        cpu_pause()
+        k += 1
+        if k > BARRIER_SPINS:
+            atomic_add(bar, ABORT, 1)
+            return False
+    return True
