@@ -409,10 +409,14 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
         if fin:
             while cown + 1 < nch and bounds[cown + 1] <= a:
                 cown += 1
+            # the buffers holding a's force: chunks 0..cown, or (finished in the force pass)
+            # its own chunk's alone; the others' rows of a are zero, so skipping them changes
+            # no bit
+            u0 = cown if forces else 0
             im = pc[a, IM_]
             for q in range(3):
-                s = fb[0, a, q]
-                for u in range(1, cown + 1):
+                s = fb[u0, a, q]
+                for u in range(u0 + 1, cown + 1):
                     s += fb[u, a, q]
                 if q == 2:
                     s -= pc[a, M_] * g
@@ -423,8 +427,8 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                 v = pa[a, V + q]
                 if not (abs(v) < np.inf):
                     bd = a
-                sd = fb[0, a, 6 + q]
-                for u in range(1, cown + 1):
+                sd = fb[u0, a, 6 + q]
+                for u in range(u0 + 1, cown + 1):
                     sd += fb[u, a, 6 + q]
                 eppn += sd * v
             vz = pa[a, V + 2]
@@ -432,8 +436,8 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
             if rot:
                 ii = pc[a, II_]
                 for q in range(3):
-                    s = fb[0, a, 3 + q]
-                    for u in range(1, cown + 1):
+                    s = fb[u0, a, 3 + q]
+                    for u in range(u0 + 1, cown + 1):
                         s += fb[u, a, 3 + q]
                     pa[a, T + q] = s
                     if kick:
@@ -441,9 +445,9 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     w = pa[a, W + q]
                     if not (abs(w) < np.inf):
                         bd = a
-                    sb = fb[0, a, 9 + q]
-                    st = fb[0, a, 12 + q]
-                    for u in range(1, cown + 1):
+                    sb = fb[u0, a, 9 + q]
+                    st = fb[u0, a, 12 + q]
+                    for u in range(u0 + 1, cown + 1):
                         sb += fb[u, a, 9 + q]
                         st += fb[u, a, 12 + q]
                     eppt += sb * pa[a, V + q] + st * w
@@ -452,7 +456,7 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
             # every buffer row that holds something of particle a has now been read (a chunk
             # u adds to rows >= bounds[u] only, and u <= cown for those): clear them for the
             # next step's force pass
-            for u in range(cown + 1):
+            for u in range(u0, cown + 1):
                 for q in range(NB):
                     fb[u, a, q] = 0.0
         if drift and mine:
