@@ -79,6 +79,21 @@ This round (paired against the build of the time, 8 chunks of 5e4-1.5e5 collisio
 - A 4-ary calendar (7 levels at N = 10000 instead of 14, the four children's times side by
   side; the same winners, bit-identical trajectories over 3e5 collisions): 0.96-0.97x.
 
+Fourth session (paired, 32-48 rounds of 1.5e4 collisions, bit-identical trajectories):
+
+- A pair whose root is certainly later than the best so far (c > -2 b horizon: the root is
+  at least c / (-2 b)) skipping the square root and the division: 1.03x at 0.4 (N = 1000 and
+  10000).
+- Then the pair root branch-free in the source (LLVM keeps the two cheap tests as branches
+  and the square root behind them): 1.00x / 0.99x at 0.4, 1.045x / 1.025x at 0.1, against
+  the filter.
+- The full bench on a slow host afterwards: 3.6e5 / 2.8e5 at 0.1 (N = 1000 / 10000) and
+  2.8e5 / 2.6e5 at 0.4 (3.2-3.8x DynamO's figures); the paper bed 7 s in 45 s wall.  An
+  instruction-level profile (perf, N = 1000, 0.4) spreads the time evenly over the scan's
+  loop: the neighbour's state loads (its index from the cell list, then 8 loads from 5 arrays),
+  the stack reloads of array bases and strides that the loop's register pressure forces, and
+  the arithmetic; no single hot spot is left.
+
 Quiet-machine figures of this round (quick bench, 2 repeats): 5.4e5 and 3.6e5 collisions per
 CPU second at 0.1 (N = 1000, 10000: 9.0-9.8x and 6.1-6.6x DynamO), 3.9e5 and 3.4e5 at 0.4
 (4.8-5.4x and 4.1-4.6x).

@@ -17,6 +17,20 @@ prints the ratio of each round and their median, because these machines (2 cores
 with other jobs) drift in speed by 1.5x over minutes: only figures taken seconds apart compare.  Reference on this machine: LIGGGHTS
 4.1e6 particle-steps/s at dt = 1e-5; targets 1.5x on one thread, 2.5x on two.
 
+Fourth session (2026-12-12): two threads now step in one parallel region per call, meeting
+at spin barriers (three per step) instead of opening a region per pass (about 7 us each here,
+two per step); and each chunk finishes and drifts, in its force pass, every particle that no
+earlier chunk's row lists (all but 49 of 1440), so the second pass is a thin layer
+(``softdem._kernel``).  One thread is unchanged (bit-identical states; paired 1.00x).  Side by
+side with LIGGGHTS (``--vs-liggghts --quick --duration 0.03 --repeat 6``, the host slow:
+LIGGGHTS 2.84-3.07e6): one thread 1.33x (median; 1.16-1.58), two threads 2.36x (2.00-2.67);
+with 0.05 s rounds earlier, on a slower host, 1.29x and 1.63x.  Rounds of 0.01 s are not
+comparable (LIGGGHTS read 1.1-1.4e6: its loop time holds the run's set-up), so the rounds are
+now at least 0.03 s.  Time spent waiting at the barriers, counted in pause instructions: 8-12%
+of the two threads' time; the rest of the shortfall from 2x is each thread running slower
+while the other runs (two independent one-thread processes do not slow each other; the
+host's steal time reached 10-12% during these runs).
+
 Measured (2026-12-12, third session, alternated rounds of 0.03 s): before the kernel work below,
 the host slow (LIGGGHTS 2.67-2.85e6), softdem/LIGGGHTS 1.30x on one thread (median; 1.10-1.34),
 1.79x on two (1.77-2.01).  After it, four runs: one thread 1.52x, 1.61x, 1.36x, 1.11x (medians),
@@ -166,7 +180,10 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"  LIGGGHTS: {lig.error}")
                 return 0
             sims = {th: _bed(1e-5, th, 0.005 if args.quick else 0.02) for th in ths}
-            span = max(1, round(dur / 0.01)) * 0.01
+            # at least 0.03 s (3000 steps): LIGGGHTS's loop time includes its set-up of the
+            # run (restart, mesh, first neighbour build), which made 0.01 s windows read
+            # 1.1-1.4e6 where 0.05 s ones read 2.7-3.1e6 minutes later
+            span = max(3, round(dur / 0.01)) * 0.01
             ratios = {th: [] for th in ths}
             print(f"  side by side, dt = 1e-5, {rep} alternated rounds of {span:g} s simulated each:")
             for r in range(rep):
