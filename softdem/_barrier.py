@@ -7,8 +7,9 @@ cache-line exchange (well under 1 us).  The words live in one int64 array ``bar`
 ``NBAR`` entries, each on its own cache line:
 
 - ``ARRIVE``: the rendezvous count; a thread that waited too long for the others adds
-  ``POISON``, so that a late one, or one still waiting, gives up too (the region then falls back
-  to one launch per pass, the state untouched: see ``_kernel.advance``);
+  ``POISON`` to the count it saw (compare-and-swap: never once all have arrived), so that a
+  late one, or one still waiting, gives up too (the region then falls back to one launch per
+  pass, the state untouched: see ``_kernel.advance_region``);
 - ``COUNT`` and ``GEN``: a generation barrier (the last to arrive resets the count and opens the
   next generation; the others spin until the generation changes);
 - ``ABORT``: set when a barrier waited far too long (a thread that never comes), so that every
@@ -20,6 +21,8 @@ orderings also keep LLVM from moving the ordinary loads and stores across them).
 """
 from __future__ import annotations
 
+import platform
+
 from llvmlite import ir
 from numba.core import cgutils, types
 from numba.extending import intrinsic
@@ -29,8 +32,12 @@ from ._jit import njit
 ARRIVE, COUNT, GEN, ABORT = 0, 8, 16, 24
 NBAR = 32
 POISON = 1 << 40
-RENDEZVOUS_SPINS = 20_000_000      # about 0.5-1.5 s of pause instructions
-BARRIER_SPINS = 2_000_000_000      # about a minute: only a thread that never comes
+# The waits are counted in spins (numba has no clock in compiled code); a pause is 16 ns here
+# and 2-5 ns on CPUs with a short one, so the limits are generous
+RENDEZVOUS_SPINS = 50_000_000      # 0.8 s here (0.1-0.25 s with a short pause)
+BARRIER_SPINS = 20_000_000_000     # 5 min here (about a minute with a short pause): only a
+                                   # thread that never comes, never a long serial phase
+_X86 = platform.machine().lower() in ("x86_64", "amd64", "i386", "i686", "x86")
 
 
 def _pointer(context, builder, aryty, ary_value, idx):
@@ -51,6 +58,19 @@ def atomic_add(typingctx, arr, idx, val):
 
 
 @intrinsic
+def atomic_cas(typingctx, arr, idx, expected, new):
+    """arr[idx] = new if it equals expected, atomically (int64 array); returns the old value."""
+    sig = types.int64(arr, types.int64, types.int64, types.int64)
+
+    def codegen(context, builder, sig, args):
+        idx = context.cast(builder, args[1], sig.args[1], types.intp)
+        ptr = _pointer(context, builder, sig.args[0], args[0], idx)
+        res = builder.cmpxchg(ptr, args[2], args[3], "seq_cst", "seq_cst")
+        return builder.extract_value(res, 0)
+    return sig, codegen
+
+
+@intrinsic
 def atomic_load(typingctx, arr, idx):
     """arr[idx] read with acquire ordering (int64 array)."""
     sig = types.int64(arr, types.int64)
@@ -64,14 +84,16 @@ def atomic_load(typingctx, arr, idx):
 
 @intrinsic
 def cpu_pause(typingctx):
-    """The x86 ``pause`` hint of a spin-wait loop."""
+    """The x86 ``pause`` hint of a spin-wait loop (nothing on other machines)."""
     sig = types.void()
 
     def codegen(context, builder, sig, args):
-        # LLVM's x86 intrinsic (numba's JIT has no inline-assembly parser)
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), []),
-                                            "llvm.x86.sse2.pause")
-        builder.call(fn, [])
+        if _X86:
+            # LLVM's x86 intrinsic (numba's JIT has no inline-assembly parser)
+            fn = cgutils.get_or_insert_function(builder.module,
+                                                ir.FunctionType(ir.VoidType(), []),
+                                                "llvm.x86.sse2.pause")
+            builder.call(fn, [])
         return context.get_dummy_value()
     return sig, codegen
 
@@ -93,8 +115,11 @@ def rendezvous(bar, nth):
         cpu_pause()
         k += 1
         if k > RENDEZVOUS_SPINS:
-            atomic_add(bar, ARRIVE, POISON)
-            return False
+            # poison only the count just seen: if the last thread arrived in between, the
+            # swap fails and the next look finds everyone there (a plain add would send
+            # that thread on alone)
+            if atomic_cas(bar, ARRIVE, w, w + POISON) == w:
+                return False
 
 
 @njit

@@ -50,7 +50,7 @@ the caller).
 Statuses: 0 done, 1 overlap beyond the bound, 2 non-finite value, 3 neighbour list full
 (``out[2]`` holds the needed size; the caller grows the list and calls again: the state
 is then at a step boundary and untouched), 4 a thread of a parallel region stalled (waited
-about a minute at a barrier).
+minutes at a barrier: ``_barrier``).
 """
 from __future__ import annotations
 
@@ -489,11 +489,6 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
         acc2[slot, 1] = eppt
         acc2[slot, 2] = epfn
         acc2[slot, 3] = epft
-    elif forces:
-        # a pass that finishes nothing reports nothing
-        bad[slot] = -1
-        for q in range(4):
-            acc2[slot, q] = 0.0
 
 
 @njit

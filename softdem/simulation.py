@@ -86,8 +86,11 @@ def _warn_if_loaded(threads):
     if load > ncpu - threads + 1.5 or threads > ncpu:
         warnings.warn(f"Options.threads = {threads} on a machine with load average {load:.1f} "
                       f"on {ncpu} cores: the threads will wait for each other; use threads=1, "
-                      "or set OMP_WAIT_POLICY=PASSIVE before starting Python", RuntimeWarning,
-                      stacklevel=3)
+                      "or set OMP_WAIT_POLICY=PASSIVE before starting Python (the threads then "
+                      "open a parallel region per pass instead of spinning at barriers)",
+                      RuntimeWarning, stacklevel=3)
+        return True
+    return False
 
 
 class Simulation:
@@ -171,9 +174,14 @@ class Simulation:
                                  "(minimum image); reduce Options.skin or enlarge the box")
         self.threads = opts.threads if opts.threads is not None else 1
         self.threads = max(1, min(int(self.threads), numba.config.NUMBA_NUM_THREADS))
-        self._region = True     # one parallel region per call until its threads fail to meet
-        if self.threads > 1:
-            _warn_if_loaded(self.threads)
+        # one parallel region per call, its threads spinning at barriers, unless they failed
+        # to meet or the cores are taken (a spinning thread then keeps its partner waiting:
+        # measured 0.93e6 particle-steps/s against 2.4e6 for a launch per pass with
+        # OMP_WAIT_POLICY=PASSIVE, one core busy)
+        self._region = True
+        self._broken = None
+        if self.threads > 1 and _warn_if_loaded(self.threads):
+            self._region = False
         nch = opts.chunks if opts.chunks is not None else self.threads
         self.rot = scene.frictional
         fm = scene.floor_material
@@ -298,6 +306,9 @@ class Simulation:
             raise ValueError(f"advance_to(t = {t!r}): allowed t >= the current time {self.t!r}")
         if nsteps == 0:
             return 0
+        if self._broken is not None:
+            raise ParallelStallError(f"this Simulation stopped mid-step ({self._broken}); "
+                                     "continue from a checkpoint or a State", t=self.t)
         prev = numba.get_num_threads()
         numba.set_num_threads(self.threads)
         try:
@@ -348,8 +359,9 @@ class Simulation:
             return
         t = self.t
         if st == K.STALL:
+            self._broken = f"a thread stalled at t = {t:.6g} s"
             raise ParallelStallError(
-                f"a thread of the parallel step loop waited about a minute at a barrier at "
+                f"a thread of the parallel step loop waited minutes at a barrier at "
                 f"t = {t:.6g} s (the other thread never came): the state is mid-step and "
                 "cannot be continued; run with Options.threads = 1", t=t)
         if st == K.OVERLAP:

@@ -109,6 +109,29 @@ def test_checkpoint_resume_bit_identical_on_two_threads(tmp_path):
     assert np.array_equal(np.array(a.led), np.array(b.led))
 
 
+def test_checkpoint_from_before_the_own_flags_continues_exactly(tmp_path):
+    # a checkpoint without the 'own' flags (pc of 4 columns) and with one dmax slot per chunk:
+    # every particle is then finished in the second pass until the next rebuild, which does
+    # not change the motion
+    sc, st0 = vibrated_bed()
+    a = softdem.Simulation(sc, st0, softdem.Options(chunks=2))
+    a.advance_to(0.03)
+    a.save(tmp_path / "new.npz")
+    with np.load(tmp_path / "new.npz") as z:
+        d = {k: np.array(z[k]) for k in z.files}
+    d["pc"] = d["pc"][:, :4]
+    d["dmax"] = d["dmax"][2:]
+    np.savez(tmp_path / "old.npz", **d)
+    b = softdem.Simulation.load(tmp_path / "old.npz")
+    assert b.pc.shape[1] == 5 and not b.pc[:, 4].any()
+    a.advance_to(0.06)
+    b.advance_to(0.06)
+    sa, sb = a.sample(), b.sample()
+    for f in ("x", "v", "w"):
+        assert np.array_equal(getattr(sa, f), getattr(sb, f)), f
+    assert b.pc[:, 4].any()                     # the flags are back after a rebuild
+
+
 def test_format1_checkpoint_continues_the_motion_exactly(tmp_path):
     """A checkpoint of format 1 (the ledger term G where format 2 keeps the 'stuck' flags)
     loads with a warning; the motion does not depend on the flag, so it continues exactly."""
@@ -143,10 +166,15 @@ def test_threads_do_not_change_arithmetic(chunks):
     # (chunks = 3 on two threads, and the region switched off)
     sc, st0 = vibrated_bed(40, seed=5)
     out = []
+    from softdem import _kernel as K
     for th, region in ((1, True), (2, True), (2, False)):
         sim = softdem.Simulation(sc, st0, softdem.Options(threads=th, chunks=chunks))
         sim._region = region
+        mode = sim._par_mode()
+        assert mode == (K.SERIAL if th == 1 else
+                        K.REGION if region and chunks == th else K.LAUNCHES)
         sim.advance_to(0.02)
+        assert sim._par_mode() == mode          # no silent fall-back from the region
         out.append((sim.sample(), np.array(sim.led)))
     for s, led in out[1:]:
         assert np.array_equal(out[0][0].x, s.x) and np.array_equal(out[0][0].w, s.w)
