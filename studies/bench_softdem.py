@@ -24,7 +24,8 @@ earlier chunk's row lists (all but 49 of 1440), so the second pass is a thin lay
 (``softdem._kernel``).  One thread is unchanged (bit-identical states; paired 1.00x).  Side by
 side with LIGGGHTS (``--vs-liggghts --quick --duration 0.03 --repeat 6``, the host slow:
 LIGGGHTS 2.84-3.07e6): one thread 1.33x (median; 1.16-1.58), two threads 2.36x (2.00-2.67);
-with 0.05 s rounds earlier, on a slower host, 1.29x and 1.63x.  Rounds of 0.01 s are not
+with 0.05 s rounds earlier, on a slower host, 1.29x and 1.63x; after the review fixes, on a
+host where the process got 0.8 of a core (LIGGGHTS 1.7-1.8e6), 1.39x and 1.41x.  Rounds of 0.01 s are not
 comparable (LIGGGHTS read 1.1-1.4e6: its loop time holds the run's set-up), so the rounds are
 now at least 0.03 s.  Time spent waiting at the barriers, counted in pause instructions: 8-12%
 of the two threads' time; the rest of the shortfall from 2x is each thread running slower
