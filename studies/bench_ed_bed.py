@@ -93,6 +93,8 @@ Fourth session (paired, 32-48 rounds of 1.5e4 collisions, bit-identical trajecto
   loop: the neighbour's state loads (its index from the cell list, then 8 loads from 5 arrays),
   the stack reloads of array bases and strides that the loop's register pressure forces, and
   the arithmetic; no single hot spot is left.
+- Flat views of X and V in the scan (reshaped per call, the neighbour's row at 3 j, signed or
+  unsigned): 0.93-0.94x.
 
 Quiet-machine figures of this round (quick bench, 2 repeats): 5.4e5 and 3.6e5 collisions per
 CPU second at 0.1 (N = 1000, 10000: 9.0-9.8x and 6.1-6.6x DynamO), 3.9e5 and 3.4e5 at 0.4
