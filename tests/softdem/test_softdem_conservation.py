@@ -191,6 +191,7 @@ def test_parallel_region_falls_back_when_its_threads_do_not_meet(monkeypatch):
     ref = softdem.Simulation(sc, st0, softdem.Options(threads=1, chunks=2))
     ref.advance_to(0.005)
     sim = softdem.Simulation(sc, st0, softdem.Options(threads=2, chunks=2))
+    sim._region = True                  # whatever the machine's load chose
     assert sim._par_mode() == S.K.REGION
     one = numba.set_num_threads
     monkeypatch.setattr(S.numba, "set_num_threads", lambda k: one(1))
