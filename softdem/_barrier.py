@@ -13,7 +13,9 @@ cache-line exchange (well under 1 us).  The words live in one int64 array ``bar`
 - ``COUNT`` and ``GEN``: a generation barrier (the last to arrive resets the count and opens the
   next generation; the others spin until the generation changes);
 - ``ABORT``: set when a barrier waited far too long (a thread that never comes), so that every
-  thread leaves instead of spinning forever.
+  thread leaves instead of spinning forever;
+- ``SPUN``: the pauses spent waiting at the barriers, all threads together (the caller tells
+  from it a second core that the machine does not give: ``Simulation.advance_to``).
 
 The atomic operations are sequentially consistent read-modify-writes and acquire loads, so
 what a thread wrote before a barrier is visible to every thread after it (x86 is TSO; the
@@ -29,8 +31,8 @@ from numba.extending import intrinsic
 
 from ._jit import njit
 
-ARRIVE, COUNT, GEN, ABORT = 0, 8, 16, 24
-NBAR = 32
+ARRIVE, COUNT, GEN, ABORT, SPUN = 0, 8, 16, 24, 32
+NBAR = 40
 POISON = 1 << 40
 # The waits are counted in spins (numba has no clock in compiled code); a pause is 16 ns here
 # and 2-5 ns on CPUs with a short one, so the limits are generous
@@ -140,4 +142,13 @@ def wait(bar, nth):
         if k > BARRIER_SPINS:
             atomic_add(bar, ABORT, 1)
             return False
+    if k > 0:
+        atomic_add(bar, SPUN, k)
     return True
+
+
+@njit
+def pauses(n):
+    """n pause instructions (to time one)."""
+    for i in range(n):
+        cpu_pause()

@@ -58,7 +58,7 @@ import math
 
 import numpy as np
 
-from ._barrier import NBAR, rendezvous, wait
+from ._barrier import NBAR, SPUN, rendezvous, wait
 from ._jit import njit, njit_inline, njit_parallel, prange
 from .contact import hertz_mindlin
 from .neighbours import rebuild, X, V, W, F, T, R_, M_, IM_, II_, OWN_
@@ -778,7 +778,7 @@ def advance_region(nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
     """``advance`` with the chunks as one parallel REGION (one chunk per thread; a separate
     entry, so that a one-thread run does not compile it); returns a status.  ``out[6] = 1``
     when the region's threads did not all start: then no step was taken (``out[0] = 0``) and
-    the caller goes on with ``advance``."""
+    the caller goes on with ``advance``; ``out[7]``: the pauses spent at the barriers."""
     dt = prm[P_DT]
     nch = fb.shape[0]
     yes, no = _flags(nch)
@@ -796,6 +796,7 @@ def advance_region(nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
             n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds, fb, pfb, acc, acc2, dh,
             diag, bad, dmax, box, periodic, ncell, prm, iprm, edges, counters, led, plast,
             out, bar, sf, si)
+    out[7] = bar[SPUN]
     if si[S_FALLBACK] != 0:
         out[0] = 0.0
         out[6] = 1.0

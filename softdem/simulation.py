@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import os
 import math
+import time
 import warnings
 
 import numba
@@ -25,6 +26,7 @@ from .neighbours import NH, NPA, NPC, NPH, grid_shape, rebuild
 from .options import Options
 from .scene import Scene
 from .state import State, _atomic_savez
+from ._barrier import pauses
 from ._jit import njit
 
 __all__ = ["Simulation"]
@@ -180,6 +182,7 @@ class Simulation:
         # OMP_WAIT_POLICY=PASSIVE, one core busy)
         self._region = True
         self._broken = None
+        self._one_thread_calls = 0      # calls left on one thread after a starved region
         if self.threads > 1 and _warn_if_loaded(self.threads):
             self._region = False
         nch = opts.chunks if opts.chunks is not None else self.threads
@@ -310,12 +313,15 @@ class Simulation:
             raise ParallelStallError(f"this Simulation stopped mid-step ({self._broken}); "
                                      "continue from a checkpoint or a State", t=self.t)
         prev = numba.get_num_threads()
-        numba.set_num_threads(self.threads)
+        one = self._one_thread_calls > 0
+        numba.set_num_threads(1 if one else self.threads)
         try:
             while nsteps > 0:
                 mode = self._par_mode()
                 if mode == K.REGION:
+                    w0 = time.perf_counter()
                     st = K.advance_region(nsteps, *self._kernel_arrays())
+                    self._check_starved(time.perf_counter() - w0)
                 else:
                     st = K.advance(mode, nsteps, *self._kernel_arrays())
                 nsteps -= int(self.out[0])
@@ -334,6 +340,8 @@ class Simulation:
                 self._raise_status(st)
         finally:
             numba.set_num_threads(prev)
+            if one:
+                self._one_thread_calls -= 1
         self._energy_watchdog()
         return 0
 
@@ -346,9 +354,37 @@ class Simulation:
                 self.bad, self.dmax, self.box, self.periodic, self.ncell, self.prm, self.iprm,
                 self.edges, self.counters, self.led, self.plast, self.out)
 
+    # a region whose threads waited at the barriers for more than this fraction of their time
+    # had a second core the machine did not give (a host that steals it: two threads then ran
+    # at 0.7x one thread here); the next STARVED_CALLS calls run on one thread, which changes
+    # no bit (the chunks fix the arithmetic), then the region is tried again
+    STARVED_FRACTION = 0.4
+    STARVED_CALLS = 8
+    STARVED_MIN_WALL = 0.05     # [s] shorter calls are not judged
+    _pause_ns = None
+
+    def _check_starved(self, wall):
+        if wall < self.STARVED_MIN_WALL or self.out[6] != 0.0:
+            return
+        if Simulation._pause_ns is None:
+            pauses(1000)
+            best = np.inf
+            for _ in range(3):
+                w0 = time.perf_counter()
+                pauses(100_000)
+                best = min(best, time.perf_counter() - w0)
+            Simulation._pause_ns = best / 100_000 * 1e9
+        waited = self.out[7] * Simulation._pause_ns * 1e-9 / (self.threads * wall)
+        if waited > self.STARVED_FRACTION:
+            self._one_thread_calls = self.STARVED_CALLS
+            warnings.warn(f"the {self.threads} threads waited for each other {100 * waited:.0f}% "
+                          f"of the time at t = {self.t:.6g} s (the machine does not give them "
+                          f"{self.threads} cores): the next {self.STARVED_CALLS} calls run on one "
+                          "thread, with the same arithmetic", RuntimeWarning, stacklevel=3)
+
     def _par_mode(self):
         """How the kernel runs the chunks (``_kernel``: SERIAL, LAUNCHES or REGION)."""
-        if self.threads == 1:
+        if self.threads == 1 or self._one_thread_calls > 0:
             return K.SERIAL
         if self._region and self.fb.shape[0] == self.threads:
             return K.REGION

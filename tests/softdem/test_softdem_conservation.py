@@ -1,6 +1,7 @@
 """Conservation, the energy ledger, periodic images and bit-identical resume."""
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -170,6 +171,7 @@ def test_threads_do_not_change_arithmetic(chunks):
     for th, region in ((1, True), (2, True), (2, False)):
         sim = softdem.Simulation(sc, st0, softdem.Options(threads=th, chunks=chunks))
         sim._region = region
+        sim.STARVED_MIN_WALL = np.inf   # no switch to one thread on timing (see below)
         mode = sim._par_mode()
         assert mode == (K.SERIAL if th == 1 else
                         K.REGION if region and chunks == th else K.LAUNCHES)
@@ -179,6 +181,29 @@ def test_threads_do_not_change_arithmetic(chunks):
     for s, led in out[1:]:
         assert np.array_equal(out[0][0].x, s.x) and np.array_equal(out[0][0].w, s.w)
         assert np.array_equal(out[0][1], led)
+
+
+def test_starved_region_goes_on_one_thread_with_the_same_arithmetic():
+    # threads that waited for each other most of the time (a second core the machine did not
+    # give) run the next calls on one thread, then the region again: the chunks fix the
+    # arithmetic, so the motion is the same bit for bit
+    from softdem import _kernel as K
+    sc, st0 = vibrated_bed(40, seed=5)
+    ref = softdem.Simulation(sc, st0, softdem.Options(threads=1, chunks=2))
+    sim = softdem.Simulation(sc, st0, softdem.Options(threads=2, chunks=2))
+    sim._region = True
+    sim.STARVED_FRACTION = -1.0         # every region call counts as starved
+    sim.STARVED_MIN_WALL = 0.0
+    sim.STARVED_CALLS = 2
+    modes = []
+    for k in range(1, 6):
+        modes.append(sim._par_mode())
+        with pytest.warns(RuntimeWarning, match="waited for each other") if modes[-1] == K.REGION \
+                else warnings.catch_warnings():
+            sim.advance_to(0.004 * k)
+        ref.advance_to(0.004 * k)
+        assert np.array_equal(sim.sample().x, ref.sample().x)
+    assert modes == [K.REGION, K.SERIAL, K.SERIAL, K.REGION, K.SERIAL]
 
 
 def test_parallel_region_falls_back_when_its_threads_do_not_meet(monkeypatch):
@@ -192,6 +217,7 @@ def test_parallel_region_falls_back_when_its_threads_do_not_meet(monkeypatch):
     ref.advance_to(0.005)
     sim = softdem.Simulation(sc, st0, softdem.Options(threads=2, chunks=2))
     sim._region = True                  # whatever the machine's load chose
+    sim.STARVED_MIN_WALL = np.inf
     assert sim._par_mode() == S.K.REGION
     one = numba.set_num_threads
     monkeypatch.setattr(S.numba, "set_num_threads", lambda k: one(1))
