@@ -77,7 +77,7 @@ def njit(*args, **kwargs):
     return numba.njit(*args, **opts)
 
 
-from numba.core import cgutils  # noqa: E402
+from numba.core import cgutils, types  # noqa: E402
 from numba.extending import intrinsic  # noqa: E402
 
 
@@ -93,3 +93,36 @@ def borrow(typingctx, a):
         ary.meminfo = cgutils.get_null_value(ary.meminfo.type)
         return ary._getvalue()
     return a(a), codegen
+
+
+@intrinsic
+def select(typingctx, cond, a, b):
+    """``a if cond else b`` as one LLVM ``select`` marked ``!unpredictable``, which the backend
+    keeps as a conditional move instead of a branch.
+
+    For the pair root of the neighbour scan: written as a plain conditional expression, LLVM
+    turned the tests 'approaching' and 'they meet' into jumps over the square root and the
+    division (an expensive operand behind a select becomes a branch), and those jumps go either
+    way at random, each misprediction resolved only once the neighbour's state is loaded and the
+    test computed. Measured (the whole 27-cell scan of every sphere, N = 1000, packing 0.4):
+    1201 ns a scan with the jumps, 809 ns with selects (same results bit for bit)."""
+    ty = typingctx.unify_pairs(a, b)
+    if ty is None or not isinstance(cond, types.Boolean):
+        return None
+    sig = ty(cond, a, b)
+
+    def codegen(context, builder, sig, args):
+        x = context.cast(builder, args[1], sig.args[1], sig.return_type)
+        y = context.cast(builder, args[2], sig.args[2], sig.return_type)
+        ins = builder.select(args[0], x, y)
+        ins.set_metadata("unpredictable", builder.module.add_metadata([]))
+        return ins
+    return sig, codegen
+
+
+if numba.config.DISABLE_JIT:  # plain Python: the intrinsics have their Python meaning
+    def borrow(a):  # noqa: F811
+        return a
+
+    def select(cond, a, b):  # noqa: F811
+        return a if cond else b

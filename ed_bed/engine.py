@@ -43,7 +43,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from ._jit import njit
+from ._jit import njit, select
 from .calendar import tree_min, tree_update
 from .floor_events import (floor_acc, floor_contact_time, floor_pos, floor_vel, lid_contact_time,
                            takeoff_time)
@@ -198,20 +198,20 @@ def min_image(d, k, GF, GI):
     return d
 
 
-@njit
+@njit(inline="always")
 def pair_time_linear(dx, dy, dz, ux, uy, uz, sig):
-    """Time until |dr + du tau| = sig, approaching; inf if never. 0 if touching and approaching."""
+    """Time until |dr + du tau| = sig, approaching; inf if never. 0 if touching and approaching.
+
+    The root c / (-b + sqrt(b^2 - u^2 c)) (no cancellation) is computed for every pair and
+    kept, by selects and not by jumps (``_jit.select``), where the pair approaches (b < 0) and
+    meets (discriminant >= 0); a touching approaching pair (c <= 0) gives 0."""
     b = dx * ux + dy * uy + dz * uz
-    if b >= 0.0:
-        return np.inf
     c = dx * dx + dy * dy + dz * dz - sig * sig
-    if c <= 0.0:
-        return 0.0
     u2 = ux * ux + uy * uy + uz * uz
     disc = b * b - u2 * c
-    if disc < 0.0:
-        return np.inf
-    return c / (-b + math.sqrt(disc))
+    dt = c / (-b + math.sqrt(select(disc > 0.0, disc, 0.0)))
+    dt = select(dt > 0.0, dt, 0.0)
+    return select((b < 0.0) & (disc >= 0.0), dt, np.inf)
 
 
 @njit
@@ -468,21 +468,12 @@ def scan_free(i, t, o0, o1, o2, lone, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp,
                         dx = xi0 - (X[j, 0] + V[j, 0] * tau) - sx
                         dy = xi1 - (X[j, 1] + V[j, 1] * tau) - sy
                         dz = xi2 - (X[j, 2] + tau * (V[j, 2] - 0.5 * g * tau)) - sz
-                        ux = vi0 - V[j, 0]
-                        uy = vi1 - V[j, 1]
-                        uz = vi2 - (V[j, 2] - g * tau)
-                        b = dx * ux + dy * uy + dz * uz
-                        sig = ri + R[j]
-                        c = dx * dx + dy * dy + dz * dz - sig * sig
-                        u2 = ux * ux + uy * uy + uz * uz
-                        disc = b * b - u2 * c
-                        # branch-free: the root of every pair, kept where approaching and
-                        # meeting (a touching approaching pair, c <= 0, gives 0)
-                        dt = c / (-b + math.sqrt(max(disc, 0.0)))
-                        tj = t + max(dt, 0.0)
-                        tj = tj if (b < 0.0) & (disc >= 0.0) else np.inf
-                        partner = j if tj < best else partner
-                        best = min(tj, best)
+                        tj = t + pair_time_linear(dx, dy, dz, vi0 - V[j, 0], vi1 - V[j, 1],
+                                                  vi2 - (V[j, 2] - g * tau), ri + R[j])
+                        # selects, not jumps: a new best is rare but unpredictable
+                        better = tj < best
+                        partner = select(better, j, partner)
+                        best = select(better, tj, best)
                     j = NXT[j]
     if partner >= 0:
         pcnt = CNT[partner]
