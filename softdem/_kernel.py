@@ -312,8 +312,9 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
             if has_walls:
                 ra = pc[a, R_]
                 za = pa[a, 2]
-                for q in range(6):
-                    pfb[a, q] = 0.0
+                # pfb[a] is all zero here: it is written only at a wall contact and cleared
+                # where that particle is finished (a sweep per particle and step cost 6
+                # stores, and the finish 6 loads)
                 for side in range(2):
                     if side == 0:
                         if not has_floor:
@@ -333,7 +334,8 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                         zc = zl
                         vwall = 0.0
                     if alpha <= 0.0:
-                        if ph[a, o + 3] != 0.0 or ph[a, o] != 0.0 or ph[a, o + 1] != 0.0 or ph[a, o + 2] != 0.0:
+                        # as for a pair: a spring has S_t > 0 from its first step
+                        if ph[a, o + 3] != 0.0:
                             qq = 0.5 * ph[a, o + 3] * (ph[a, o] ** 2 + ph[a, o + 1] ** 2 + ph[a, o + 2] ** 2)
                             qpf += qq
                             if nbin > 0:
@@ -432,7 +434,13 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     sd += fb[u, a, 6 + q]
                 eppn += sd * v
             vz = pa[a, V + 2]
-            epfn += pfb[a, 0] * (vz - vf) + pfb[a, 1] * vz
+            # a wall contact of this step (the force pass's test, on the same position): only
+            # then does pfb[a] hold anything
+            ra = pc[a, R_]
+            walled = ((has_floor and ra - (pa[a, 2] - zf) > 0.0)
+                      or (has_lid and ra - (zl - pa[a, 2]) > 0.0))
+            if walled:
+                epfn += pfb[a, 0] * (vz - vf) + pfb[a, 1] * vz
             if rot:
                 ii = pc[a, II_]
                 for q in range(3):
@@ -451,8 +459,12 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                         sb += fb[u, a, 9 + q]
                         st += fb[u, a, 12 + q]
                     eppt += sb * pa[a, V + q] + st * w
-                epft += (pfb[a, 2] * pa[a, V] + pfb[a, 3] * pa[a, V + 1]
-                         + pfb[a, 4] * pa[a, W] + pfb[a, 5] * pa[a, W + 1])
+                if walled:
+                    epft += (pfb[a, 2] * pa[a, V] + pfb[a, 3] * pa[a, V + 1]
+                             + pfb[a, 4] * pa[a, W] + pfb[a, 5] * pa[a, W + 1])
+            if walled:
+                for q in range(6):
+                    pfb[a, q] = 0.0
             # every buffer row that holds something of particle a has now been read (a chunk
             # u adds to rows >= bounds[u] only, and u <= cown for those): clear them for the
             # next step's force pass
