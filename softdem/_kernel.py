@@ -434,11 +434,12 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     sd += fb[u, a, 6 + q]
                 eppn += sd * v
             vz = pa[a, V + 2]
-            # a wall contact of this step (the force pass's test, on the same position): only
+            # a wall contact of this step (the force pass's test, alpha <= 0 skips, on the
+            # same position, so that a NaN position counts as walled there and here): only
             # then does pfb[a] hold anything
             ra = pc[a, R_]
-            walled = ((has_floor and ra - (pa[a, 2] - zf) > 0.0)
-                      or (has_lid and ra - (zl - pa[a, 2]) > 0.0))
+            walled = ((has_floor and not (ra - (pa[a, 2] - zf) <= 0.0))
+                      or (has_lid and not (ra - (zl - pa[a, 2]) <= 0.0)))
             if walled:
                 epfn += pfb[a, 0] * (vz - vf) + pfb[a, 1] * vz
             if rot:

@@ -22,6 +22,21 @@ def _ro(a, dtype, shape):
     return a
 
 
+
+def _check_history(name, h):
+    """A history row is a spring: S_t > 0 with its displacement, or nothing (all zero).  The
+    kernel tells a contact that ended by S_t alone, so a displacement without a stiffness
+    would never be cleared and would act at the next contact."""
+    if not np.all(np.isfinite(h)):
+        raise ValueError(f"State.{name} has non-finite values: allowed finite numbers")
+    if np.any(h[:, 3] < 0.0):
+        raise ValueError(f"State.{name}[:, 3] (S_t) has negative values: allowed S_t >= 0 [N/m]")
+    loose = np.flatnonzero((h[:, 3] == 0.0) & np.any(h[:, :3] != 0.0, axis=1))
+    if loose.size:
+        raise ValueError(f"State.{name} row {int(loose[0])} has a displacement with S_t = 0: "
+                         "allowed a displacement only with S_t > 0 [N/m] (or an all-zero row)")
+    return h
+
 @dataclass(frozen=True, eq=False)
 class State:
     """Positions x (N, 3) [m], velocities v (N, 3) [m/s], angular velocities w (N, 3)
@@ -69,11 +84,11 @@ class State:
         if p.size and (p.min() < 0 or p.max() >= n or np.any(p[:, 0] >= p[:, 1])):
             raise ValueError("State.pairs: allowed particle ids 0 <= i < j < N")
         object.__setattr__(self, "pairs", p)
-        object.__setattr__(self, "pair_history", h)
+        object.__setattr__(self, "pair_history", _check_history("pair_history", h))
         for name in ("floor_history", "lid_history"):
             a = getattr(self, name)
             a = np.zeros((n, 4)) if a is None else a
-            object.__setattr__(self, name, _ro(a, np.float64, (n, 4)))
+            object.__setattr__(self, name, _check_history(name, _ro(a, np.float64, (n, 4))))
 
     @property
     def n(self):

@@ -73,3 +73,24 @@ def test_dt_above_rayleigh_warns():
     st = softdem.State.from_arrays(sc, [[0.05, 0.05, 0.05]])
     with pytest.warns(RuntimeWarning, match="Rayleigh"):
         softdem.Simulation(sc, st, softdem.Options(dt=1e-3))
+
+
+@pytest.mark.parametrize("row, message", [
+    ([1e-6, 0.0, 0.0, 0.0], "displacement with S_t = 0"),   # a spring without a stiffness
+    ([0.0, 0.0, 0.0, -1.0], "S_t"),                           # a negative stiffness
+    ([np.nan, 0.0, 0.0, 1.0], "non-finite"),
+])
+def test_history_rows_are_springs(row, message):
+    """A history row is a spring (S_t > 0 with its displacement) or all zero: the kernel tells
+    an ended contact by S_t alone, so a displacement without a stiffness would act later."""
+    x = np.array([[0.05, 0.05, 0.006]])
+    for name in ("floor_history", "lid_history"):
+        h = np.zeros((1, 4))
+        h[0] = row
+        with pytest.raises(ValueError, match=message) as e:
+            softdem.State(x=x, v=np.zeros((1, 3)), w=np.zeros((1, 3)), t=0.0, **{name: h})
+        assert name in str(e.value)
+    with pytest.raises(ValueError, match="pair_history"):
+        softdem.State(x=np.array([[0.05, 0.05, 0.006], [0.05, 0.05, 0.018]]), v=np.zeros((2, 3)),
+                      w=np.zeros((2, 3)), t=0.0, pairs=np.array([[0, 1]]),
+                      pair_history=np.array([row], float))
