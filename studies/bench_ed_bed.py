@@ -100,6 +100,27 @@ Quiet-machine figures of this round (quick bench, 2 repeats): 5.4e5 and 3.6e5 co
 CPU second at 0.1 (N = 1000, 10000: 9.0-9.8x and 6.1-6.6x DynamO), 3.9e5 and 3.4e5 at 0.4
 (4.8-5.4x and 4.1-4.6x).
 
+Fifth session (paired, 16 rounds of 1.5e4 collisions, bit-identical trajectories unless said):
+
+- The pair root kept by selects that LLVM cannot turn back into jumps (``ed_bed._jit.select``,
+  an LLVM ``select`` marked ``!unpredictable``): written as a conditional expression, the tests
+  'approaching' and 'they meet' had become jumps over the square root and the division, taken
+  either way at random and resolved only once the neighbour's state was loaded.  The scan alone
+  (every sphere's 27 cells, N = 1000, packing 0.4): 1201 ns with the jumps, 809 ns without.
+  The event loop: 1.35x (N = 1000) and 1.26x (10000) at 0.4, 1.09x at 0.1 (both N); the paper
+  bed 1.48x (12 rounds of 0.05 s, events identical).
+- Measured after it and not kept: the calendar's winner by selects (1.005x / 1.02x at 0.4,
+  0.985x at 0.1); no test for i itself in the scan (its root is inf anyway: b = 0): 0.97-0.98x;
+  roots compared as fractions by cross multiplication, one division per scan: 0.99x; the
+  neighbours' indices gathered into a buffer first, from the lists or from fixed per-cell slots
+  (a branch-free copy), then a straight loop over them: the scan 1.2-1.5x slower; the riding
+  test skipped when there is no floor: 1.01-1.03x at 0.4, 0.97-1.0x at 0.1 (noise); positions
+  kept at one reference time (no TP load and fewer flops per neighbour): the scan alone 1.11x,
+  not done (every velocity change, wrap and checkpoint would have to keep the copy exact).
+- An instruction-level profile afterwards (N = 10000, 0.4): the samples gather on the
+  instructions waiting for the square root and the division (18% of the event loop), the rest
+  spread over the scan's loads and the calendar.
+
 Earlier rounds (paired, within 3%): a lower bound c / (-2 b) skipping the root of pairs that
 cannot beat the best so far; the pair time computed without branches; skipping the riding test
 when there is no floor; per-cell contiguous slots instead of the linked lists (kernel alone
