@@ -116,7 +116,8 @@ Fifth session (paired, 16 rounds of 1.5e4 collisions, bit-identical trajectories
   (a branch-free copy), then a straight loop over them: the scan 1.2-1.5x slower; the riding
   test skipped when there is no floor: 1.01-1.03x at 0.4, 0.97-1.0x at 0.1 (noise); positions
   kept at one reference time (no TP load and fewer flops per neighbour): the scan alone 1.11x,
-  not done (every velocity change, wrap and checkpoint would have to keep the copy exact).
+  but the event loop 1.03x / 0.99x at 0.4 and 0.96x at 0.1 (N = 1000 / 10000) once the copy is
+  kept (both partners' flights referred anew after each event, all of them every N events).
 - An instruction-level profile afterwards (N = 10000, 0.4): the samples gather on the
   instructions waiting for the square root and the division (18% of the event loop), the rest
   spread over the scan's loads and the calendar.
