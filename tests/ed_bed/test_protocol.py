@@ -1,6 +1,7 @@
 """The stepping protocol: sampling never changes the trajectory, save/load continues exactly,
 Sample fields, checking mode finds no overlap."""
 import math
+import os
 
 import numpy as np
 import pytest
@@ -152,3 +153,26 @@ def test_calendar_node_times_match_the_winners():
     tree, tt, evt = a._a["TREE"], a._a["TT"], a._a["EVT"]
     assert np.array_equal(tt[1:], np.where(tree[1:] >= 0, evt[np.maximum(tree[1:], 0)], np.inf))
 
+
+
+def test_plain_python_kernels_give_the_same_trajectory():
+    """NUMBA_DISABLE_JIT=1 runs the event loop as plain Python (coverage, debugging; the
+    intrinsics have Python twins in ``ed_bed._jit``): the same IEEE arithmetic in the same
+    order, so the same events and positions to the last bit."""
+    import subprocess
+    import sys
+    code = ("import numpy as np, ed_bed\n"
+            "from ed_bed._prepare import bulk_scene_state\n"
+            "sc, st = bulk_scene_state(64, 0.2, seed=0)\n"
+            "s = ed_bed.Simulation(sc, st, ed_bed.Options(tc=0.0))\n"
+            "s.advance_to(2.0)\n"
+            "print(s.ledger.events, s.ledger.collisions, repr(s.sample().x.tobytes().hex()))\n")
+    out = {}
+    for jit in ("0", "1"):
+        env = dict(os.environ, NUMBA_DISABLE_JIT=jit)
+        r = subprocess.run([sys.executable, "-W", "ignore", "-c", code], env=env,
+                           capture_output=True, text=True, timeout=600)
+        assert r.returncode == 0, r.stderr[-2000:]
+        out[jit] = r.stdout.split()
+    assert int(out["0"][0]) > 300  # a few hundred events: pair collisions and cell crossings
+    assert out["0"] == out["1"]
