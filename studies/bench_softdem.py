@@ -17,6 +17,20 @@ prints the ratio of each round and their median, because these machines (2 cores
 with other jobs) drift in speed by 1.5x over minutes: only figures taken seconds apart compare.  Reference on this machine: LIGGGHTS
 4.1e6 particle-steps/s at dt = 1e-5; targets 1.5x on one thread, 2.5x on two.
 
+Fifth session (2026-12-12; paired in one process against the build before each, 40
+alternated rounds of 0.002 s, one thread): a particle's wall-force partials written only at a
+wall contact and cleared where it is finished (they were swept for every particle at every
+step), a lost wall contact told by S_t alone: 1.025x, bit-identical.  Measured and not kept
+(all bit-identical): the minimum image by selects instead of jumps (0.987x); the entry loop
+split in two, a first pass marking the entries in contact in a bit mask and a second doing
+their work, meant to keep the first pass's coordinates in registers (0.968x: LLVM still
+spilled them); the 'no contact' branch hinted as likely (``llvm.expect``: 0.972x); force
+buffer rows padded to 16 columns, 128 bytes (0.996x).  The list rebuild costs about 6 steps
+(1.5-2.2 ms) and runs every ~150 steps of the vibrated bed, about 4% of the time.  Side by
+side with LIGGGHTS (``--vs-liggghts --quick --duration 0.03 --repeat 6``, LIGGGHTS at
+3.0-5.0e6 within the same run): one thread 1.25x (median; 0.81-1.51), two threads 2.27x
+(1.65-2.73).
+
 Fourth session (2026-12-12): two threads now step in one parallel region per call, meeting
 at spin barriers (three per step) instead of opening a region per pass (about 7 us each here,
 two per step); and each chunk finishes and drifts, in its force pass, every particle that no
