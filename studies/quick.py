@@ -64,6 +64,7 @@ def main(argv=None) -> int:
     at = table.attrs
     print(f"\n{at['engine']}: {at['duration']:.3g} s of statistics after {at['transient']:.3g} s, "
           f"wall {at['wall_seconds']:.1f} s, ledger residual {at['ledger_residual_rel']:.2e} "
-          f"of the energy that flowed; bulk {at['bulk']}")
+          f"of the energy that flowed; bed averages (particle-weighted over all heights) "
+          + ", ".join(f"{k} {float(v):.3g} J" for k, v in at["bulk"].items()))
     print(f"written to {a.out}/ (profile.parquet, profile.csv, profiles.png)")
     return 0
