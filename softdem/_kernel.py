@@ -137,9 +137,10 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
     and later chunks' rows read only particles above their own start): the 'own' flag
     ``pc[a, OWN_]`` of ``neighbours.rebuild``, and every particle of chunk 0.  The others, a
     layer just above each chunk boundary, are finished by the second pass (``late``: finish
-    without forces, over each chunk's rows but chunk 0's) once all the forces are in.  On
-    one chunk the second pass is empty.  Which pass finishes a particle does not change its
-    arithmetic."""
+    without forces, over the ranges of ``split_late``, which share that layer among the
+    chunks) once all the forces are in.  On one chunk the second pass is empty.  Which pass
+    and which chunk finish a particle does not change its arithmetic (only how the ledger's
+    partial sums are grouped)."""
     n = pa.shape[0]
     nch = fb.shape[0]
     fbc = fb[c]
@@ -565,16 +566,18 @@ def _need_rebuild(dmax, skin):
 
 @njit
 def _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start, n_nbr,
-                    n_hist, perm, inv, cell, cstart, tmp, bounds, dmax, box, periodic, ncell,
-                    prm, counters):
-    """Rebuild the list when a particle may have crossed half the skin; returns 0, or the
-    capacity the list needs (then nothing is counted and dmax is kept)."""
+                    n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds, dmax, box, periodic,
+                    ncell, prm, counters):
+    """Rebuild the list when a particle may have crossed half the skin, and the second
+    pass's ranges with it (``split_late``); returns 0, or the capacity the list needs (then
+    nothing is counted and dmax is kept)."""
     if _need_rebuild(dmax, prm[P_SKIN]):
         need = rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, prm[P_SKIN],
                        start, nbr, hist, esrr, esmm, n_start, n_nbr, n_hist, perm,
                        inv, cell, cstart, tmp, bounds)
         if need > 0:
             return need
+        split_late(bounds, pc, pbounds)
         counters[1] += 1
         for c in range(dmax.shape[0]):
             dmax[c] = 0.0
@@ -606,12 +609,35 @@ def _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out):
 
 
 @njit
-def _split_rest(bounds, pbounds):
-    """pbounds: the ranges of the second pass of a step (see _pass): each chunk's own rows
-    but chunk 0's, whose particles are all finished in the force pass."""
-    for c in range(pbounds.shape[0]):
-        pbounds[c] = bounds[c]
-    pbounds[0] = bounds[1]
+def split_late(bounds, pc, pbounds):
+    """pbounds: the ranges of the second pass of a step (see _pass), one per chunk: the rows
+    from chunk 1's start to the last particle that the force pass leaves unfinished (own
+    flag 0), cut so that each range holds an equal share of those particles.  Every thread
+    thus finishes part of the late layer (a range per chunk's own rows left thread 0 idle
+    through the pass, and thread 1 walking all its rows for 49 particles: thread 0 waited 4-7%
+    of the time there).  A function of the own flags, set with them at each rebuild
+    (``_rebuild_if_due``); empty with one chunk."""
+    nch = pbounds.shape[0] - 1
+    n = pc.shape[0]
+    lo = bounds[1] if nch > 1 else n
+    count = 0
+    last = lo
+    for a in range(lo, n):
+        if pc[a, OWN_] == 0.0:
+            count += 1
+            last = a + 1
+    pbounds[0] = lo
+    c = 1
+    k = 0
+    for a in range(lo, last):
+        if pc[a, OWN_] == 0.0:
+            while c < nch and k * nch >= c * count:
+                pbounds[c] = a
+                c += 1
+            k += 1
+    while c <= nch:
+        pbounds[c] = last
+        c += 1
 
 
 @njit
@@ -682,7 +708,7 @@ def _thread_steps(c, nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm
         if c == 0 and si[S_STOP] == 0:
             need = _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
                                    n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp,
-                                   bounds, dmax, box, periodic, ncell, prm, counters)
+                                   bounds, pbounds, dmax, box, periodic, ncell, prm, counters)
             if need > 0:
                 out[0] = done
                 out[2] = need
@@ -693,7 +719,6 @@ def _thread_steps(c, nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm
                 sf[0] = zf
                 sf[1] = vf
                 sf[2] = vfh
-                _split_rest(bounds, pbounds)
         if not wait(bar, nth):
             si[S_STATUS] = STALL
             return
@@ -761,8 +786,8 @@ def advance(par, nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
     launch = par != SERIAL
     while True:
         need = _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start,
-                               n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, dmax,
-                               box, periodic, ncell, prm, counters)
+                               n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds,
+                               dmax, box, periodic, ncell, prm, counters)
         if need > 0:
             out[0] = done
             out[2] = need
@@ -774,7 +799,6 @@ def advance(par, nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
                 fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm,
                 zf, vf, vfh, dt, edges, yes, more)
         if nch > 1:
-            _split_rest(bounds, pbounds)
             _chunks(launch, pbounds, no, yes, pa, pc, ph, start, nbr, hist, esrr, esmm,
                     bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
                     iprm, zf, vf, vfh, dt, edges, yes, more)
@@ -829,7 +853,7 @@ def initial_forces(pa, pc, ph, xref, start, nbr, hist, esrr, esmm, bounds, pboun
     _chunks(no, bounds, yes, yes, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
             pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm, zf, vf, vf,
             0.0, edges, no, no)
-    _split_rest(bounds, pbounds)
+    split_late(bounds, pc, pbounds)
     _chunks(no, pbounds, no, yes, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
             fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm, zf, vf,
             vf, 0.0, edges, no, no)

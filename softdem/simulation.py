@@ -576,6 +576,9 @@ class Simulation:
             # the force buffers are clear between steps (_kernel._pass); a checkpoint written
             # before that rule holds the last step's forces, which nothing reads again
             self.fb[:] = 0.0
+            # the second pass's ranges follow from the own flags (as set at the last rebuild;
+            # checkpoints written before the late layer was shared hold other, valid ranges)
+            K.split_late(self.bounds, self.pc, self.pbounds)
             if self.dmax.shape[0] != 2 * self.fb.shape[0]:
                 # written when the step's two passes shared one slot per chunk: the largest
                 # displacement is what counts, in any slot

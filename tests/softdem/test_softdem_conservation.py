@@ -370,3 +370,27 @@ def test_ledger_frictional_floor_bounce_converges_at_second_order():
     # floor; residual ratios per halving measured 3.4, 3.8, 4.1, 4.1
     res, flow = residuals(0, 2, 3e7, 0.0, 1.0, 0.0, 1.0, 1.0, 0.0, 10.0, 0.25)
     assert res[1] < res[0] / 3 and res[2] < res[1] / 3
+
+
+@settings(max_examples=40, deadline=None)
+@given(n=st.integers(4, 60), nch=st.integers(1, 4), seed=st.integers(0, 2 ** 16))
+def test_second_pass_ranges_share_the_late_layer(n, nch, seed):
+    """split_late: the second pass's ranges are contiguous, cover every particle the force
+    pass leaves unfinished (own flag 0, in chunk 1 or above) exactly once, and give each
+    chunk an equal share of them (to one particle)."""
+    from softdem import _kernel as K
+    from softdem.neighbours import NPC, OWN_
+    rng = np.random.default_rng(seed)
+    bounds = np.sort(np.concatenate([[0, n], rng.integers(0, n + 1, nch - 1)])).astype(np.int64)
+    pc = np.zeros((n, NPC))
+    pc[:, OWN_] = (rng.random(n) < 0.6).astype(float)
+    pc[:bounds[1], OWN_] = 1.0            # chunk 0's particles are always its own
+    pb = np.zeros(nch + 1, np.int64)
+    K.split_late(bounds, pc, pb)
+    assert np.all(np.diff(pb) >= 0)
+    late = np.flatnonzero(pc[:, OWN_] == 0.0) if nch > 1 else np.zeros(0, np.int64)
+    if late.size:
+        assert pb[0] <= late.min() and late.max() < pb[-1]
+    share = [np.count_nonzero((late >= pb[c]) & (late < pb[c + 1])) for c in range(nch)]
+    assert sum(share) == late.size
+    assert max(share) - min(share) <= 1
