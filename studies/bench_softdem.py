@@ -29,7 +29,17 @@ buffer rows padded to 16 columns, 128 bytes (0.996x).  The list rebuild costs ab
 (1.5-2.2 ms) and runs every ~150 steps of the vibrated bed, about 4% of the time.  Side by
 side with LIGGGHTS (``--vs-liggghts --quick --duration 0.03 --repeat 6``, LIGGGHTS at
 3.0-5.0e6 within the same run): one thread 1.25x (median; 0.81-1.51), two threads 2.27x
-(1.65-2.73).
+(1.65-2.73).  Then the second pass's layer shared between the threads (``split_late``): the
+barrier pauses counted per site showed thread 0 idle 4-7.5% of the time through that pass,
+0.3-1% after; two threads paired 1.03x.  Two runs back to back afterwards (LIGGGHTS
+2.5-3.9e6): one thread 1.39x and 1.38x, two threads 2.59x and 2.56x (rounds 1.95-2.92).
+What the two threads still wait for (fractions of the wall time, per thread, 5 windows):
+thread 1 at the step's start 5.5-7.6% (thread 0's serial part and the list rebuild, about 6
+steps' work every ~150 steps), either thread after the force pass 1-14% (the chunks' work
+moves with the drive's phase).  Measured and not kept: the chunks re-split from the current
+contacts every 16 steps (the serial part grew to 10-12%, the imbalance stayed); a contact
+weight of 0 (thread 1 waited 31-40%) or 6 (the imbalance turned the other way, no less);
+skins of 0.4 and 0.6 R on two threads (0.996x, 0.969x).
 
 Fourth session (2026-12-12): two threads now step in one parallel region per call, meeting
 at spin barriers (three per step) instead of opening a region per pass (about 7 us each here,
