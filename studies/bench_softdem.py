@@ -39,7 +39,8 @@ steps' work every ~150 steps), either thread after the force pass 1-14% (the chu
 moves with the drive's phase).  Measured and not kept: the chunks re-split from the current
 contacts every 16 steps (the serial part grew to 10-12%, the imbalance stayed); a contact
 weight of 0 (thread 1 waited 31-40%) or 6 (the imbalance turned the other way, no less);
-skins of 0.4 and 0.6 R on two threads (0.996x, 0.969x).
+skins of 0.4 and 0.6 R on two threads (0.996x, 0.969x); 1/m* summed from the particles'
+1/m in the contact law instead of dividing by m* (one thread 1.011x, not bit-identical).
 
 Fourth session (2026-12-12): two threads now step in one parallel region per call, meeting
 at spin barriers (three per step) instead of opening a region per pass (about 7 us each here,
