@@ -166,9 +166,9 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
             for uy in range(ky):
                 for ux in range(kx):
                     cc = (az[uz] * ny + ay[uy]) * nx + ax[ux]
-                    for p in range(cstart[cc], cstart[cc + 1]):
-                        if p <= a:
-                            continue
+                    # the particles are in cell order: only those after a (the half
+                    # list's b > a) are looked at
+                    for p in range(max(cstart[cc], a + 1), cstart[cc + 1]):
                         ib = perm[p]
                         dx = xa - pa[ib, 0]
                         dy = ya - pa[ib, 1]
@@ -238,13 +238,23 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
         nbr[k] = n_nbr[k]
         for q in range(NH):
             hist[k, q] = n_hist[k, q]
+    # the pair constants, recomputed only when the pair's radii or masses differ from the
+    # previous entry's (in a monodisperse bed: once)
+    pr = np.nan
+    srr = 0.0
+    smm = 0.0
+    ra_, rb_, ma_, mb_ = pr, pr, pr, pr
     for a in range(n):
         ra, ma = pc[a, R_], pc[a, M_]
         for k in range(start[a], start[a + 1]):
             b = nbr[k]
             rb, mb = pc[b, R_], pc[b, M_]
-            pair_srr[k] = math.sqrt(ra * rb / (ra + rb))
-            pair_smm[k] = math.sqrt(ma * mb / (ma + mb))
+            if not (ra == ra_ and rb == rb_ and ma == ma_ and mb == mb_):
+                srr = math.sqrt(ra * rb / (ra + rb))
+                smm = math.sqrt(ma * mb / (ma + mb))
+                ra_, rb_, ma_, mb_ = ra, rb, ma, mb
+            pair_srr[k] = srr
+            pair_smm[k] = smm
     # 7. chunks with equal work: per row 1 + FINISH_COST + its entries + CONTACT_COST per
     # entry in contact now (a contact costs several distance checks, and contacts crowd
     # where the bed is compressed: equal entries left one chunk with 10x the contacts of
