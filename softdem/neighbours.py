@@ -175,10 +175,11 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
                         dz = za - pa[ib, 2]
                         dx, dy, dz = _min_image(dx, dy, dz, periodic, hx, hy, hz, lx, ly, lz)
                         rc = ra + pc[ib, R_] + skin
-                        if dx * dx + dy * dy + dz * dz < rc * rc:
-                            if cnt < cap:
-                                n_nbr[cnt] = p
-                            cnt += 1
+                        # written whether or not it is a neighbour, kept only if it is (the
+                        # count advances): no jump on a test that goes either way
+                        if cnt < cap:
+                            n_nbr[cnt] = p
+                        cnt += np.int64(dx * dx + dy * dy + dz * dz < rc * rc)
         # rows are kept sorted by b for the history search and for determinism
         lo = n_start[a]
         hi = min(cnt, cap)
