@@ -41,6 +41,9 @@ contacts every 16 steps (the serial part grew to 10-12%, the imbalance stayed); 
 weight of 0 (thread 1 waited 31-40%) or 6 (the imbalance turned the other way, no less);
 skins of 0.4 and 0.6 R on two threads (0.996x, 0.969x); 1/m* summed from the particles'
 1/m in the contact law instead of dividing by m* (one thread 1.011x, not bit-identical).
+The list rebuild made 1.25x faster (paired, the same list): only the particles after a in
+each cell looked at (they are in cell order), the pair constants computed when the radii or
+masses change, and the neighbour test appending without a jump (1.14x, then 1.10x).
 
 Fourth session (2026-12-12): two threads now step in one parallel region per call, meeting
 at spin barriers (three per step) instead of opening a region per pass (about 7 us each here,
