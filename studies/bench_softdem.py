@@ -31,8 +31,9 @@ side with LIGGGHTS (``--vs-liggghts --quick --duration 0.03 --repeat 6``, LIGGGH
 3.0-5.0e6 within the same run): one thread 1.25x (median; 0.81-1.51), two threads 2.27x
 (1.65-2.73).  Then the second pass's layer shared between the threads (``split_late``): the
 barrier pauses counted per site showed thread 0 idle 4-7.5% of the time through that pass,
-0.3-1% after; two threads paired 1.03x.  Two runs back to back afterwards (LIGGGHTS
-2.5-3.9e6): one thread 1.39x and 1.38x, two threads 2.59x and 2.56x (rounds 1.95-2.92).
+0.3-1% after; two threads paired 1.03x.  Four runs within 30 minutes afterwards (the last
+two after the faster rebuild below; LIGGGHTS 2.4-4.4e6): one thread 1.39x, 1.38x, 1.49x,
+1.26x, two threads 2.59x, 2.56x, 2.14x, 2.15x (rounds 1.61-3.46).
 What the two threads still wait for (fractions of the wall time, per thread, 5 windows):
 thread 1 at the step's start 5.5-7.6% (thread 0's serial part and the list rebuild, about 6
 steps' work every ~150 steps), either thread after the force pass 1-14% (the chunks' work
