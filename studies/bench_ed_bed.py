@@ -122,6 +122,12 @@ Fifth session (paired, 16 rounds of 1.5e4 collisions, bit-identical trajectories
   instructions waiting for the square root and the division (18% of the event loop), the rest
   spread over the scan's loads and the calendar.
 
+Sixth session (no engine change): the full bench on a calm host, 4.2e5 / 4.7e5 collisions per
+CPU second at 0.1 / 0.4 (N = 1000), 3.4e5 / 4.1e5 (N = 10000): 5.0-7.6x DynamO's figures, the
+weakest N = 10000 at 0.4 (5.0-5.6x); a quick bench an hour earlier read 3.9e5 there (4.8-5.4x),
+and runs of 2e5 and 1e6 collisions alternated in one process 3.9-5.1e5 (the host's drift, not
+the run's length); the paper bed 7 s in 31.6 s wall.
+
 Earlier rounds (paired, within 3%): a lower bound c / (-2 b) skipping the root of pairs that
 cannot beat the best so far; the pair time computed without branches; skipping the riding test
 when there is no floor; per-cell contiguous slots instead of the linked lists (kernel alone

@@ -6,16 +6,46 @@ The bed: 1440 spheres, d = 12 mm, rho = 1000 kg/m^3, E = 1e8 Pa, nu = 0.25, G = 
 (``softdem.PAPER_BED_SETTLED``), vibrating at 1 mm / 100 Hz, ledger and floor on.  For each
 time step (1e-5 and 1e-6 s) and thread count (1 and 2) it prints particle-steps per
 second, wall seconds per simulated second and the peak resident memory, after a warm-up
-(compilation, cached after the first run, and 0.02 s of vibration, 0.005 s with --quick, so
-that every case times the same stage of the run); then the time the pour-and-settle takes
+(compilation, cached after the first run, and 0.1 s of vibration, so that every case times
+the same stage of the run: the vibrated steady state, where the bed has compressed and holds
+1700-2400 live contacts instead of the settled bed's 850); then the time the pour-and-settle takes
 (``softdem.pour``, seed 2014) unless ``--quick``.
 
 ``--vs-liggghts`` also runs the LIGGGHTS 3.8 deck of ``../shared/peers/liggghts`` on the
-same scene (settled once, then ``--repeat`` windows of ``--duration`` at dt = 1e-5 on one
-process), alternating each LIGGGHTS window with softdem's windows of the same length, and
+same scene (settled once, then ``--repeat`` windows of ``--duration``, default 0.1 s, at
+dt = 1e-5 on one process, each from the settled bed at t = 0), alternating each LIGGGHTS
+window with softdem's windows over the same span, also from its settled bed, and
 prints the ratio of each round and their median, because these machines (2 cores shared
 with other jobs) drift in speed by 1.5x over minutes: only figures taken seconds apart compare.  Reference on this machine: LIGGGHTS
 4.1e6 particle-steps/s at dt = 1e-5; targets 1.5x on one thread, 2.5x on two.
+
+Sixth session (2026-12-12).  The regime: the work per step follows the live contacts, and
+they grow from about 850 (the settled bed as the floor first throws it) to 1700-2400 within
+0.1 s of vibration (the bed lands and compresses); one thread ran 7.5e6 particle-steps/s at
+t = 0.03 s and 3.5e6 at 0.1 s.  The earlier sessions' pairings (windows at 0.005-0.02 s) and
+this bench's cases (from 0.02 s) timed the light phase only; the cases now start at 0.1 s.
+Where a steady-state step goes on one thread (perf, t = 0.1 s): the entry loop 23%, the
+contact law 47%, finishing and drifting 27%.  The side-by-side rounds were biased the same
+way: LIGGGHTS restarted from its settled bed every round while softdem's bed carried on into
+its denser phase (the ratio fell 1.62, 1.33, 1.22, 1.20, 1.12, 1.09 over six rounds of
+0.03 s); each round now starts both codes from their settled beds over the same span (default
+0.1 s).  Fair figures: spans of 0.2 s, one thread 1.33x, 1.32x, 1.37x, two threads 2.41x,
+2.07x, 1.47x; spans of 0.1 s (``--vs-liggghts --quick --repeat 4``, LIGGGHTS 3.2-3.9e6): one
+thread median 1.23x (1.14-1.63), two threads 2.16x (1.87-2.94).  The two threads' waits in the
+steady state (per-barrier counts): after the force pass 1-21% of a 5 ms window, the waiting
+thread alternating with the phase; thread 1 at a step's start 2-8% (thread 0's serial part and
+the rebuilds, now every ~250 steps).  Measured from the steady state and not kept (paired,
+60-120 alternated rounds of 0.004-0.005 s): sliding or sticking decided by selects, both
+outcomes computed (a third of the contacts slide): 0.947x; unsigned particle indices in the
+finish and the drift: 1.00x; the damping correction from 1/m_a + 1/m_b, the tangent-plane
+rescale by its series in the small turn of one step, and one reciprocal for the sliding
+spring's three divisions, together: 1.00x (median; mean 1.02x); the upper bound of the
+ledger's per-contact cost (the 18 of a contact's 30 buffer updates that only the ledger reads,
+removed): 1.065x; the chunks as slabs across x instead of z (cells ordered x first, and the
+chunk weights computed twice, the second time without the finish of the layer left to the
+second pass): the waits after the force pass fell to 1-7%, but two threads ran 0.86x (one
+thread 1.03x): the layer left to the second pass became two slabs, a third of a chunk,
+interleaved in memory with the particles the other thread writes in its force pass.
 
 Fifth session (2026-12-12; paired in one process against the build before each, 40
 alternated rounds of 0.002 s, one thread): a particle's wall-force partials written only at a
@@ -96,14 +126,21 @@ def _peak_mb():
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 
 
+_WARM = {}
+
+
 def _bed(dt, threads, warmup):
-    """The settled paper bed vibrating at 1 mm / 100 Hz, advanced through ``warmup`` [s]."""
+    """The settled paper bed vibrating at 1 mm / 100 Hz, advanced through ``warmup`` [s]
+    (at dt = 1e-5 on one thread, computed once per warm-up and kept), then set up with the
+    step ``dt`` and ``threads``."""
     import softdem
     scene = softdem.paper_scene(0.001, 100.0)
-    state = softdem.State.load(softdem.PAPER_BED_SETTLED)
-    sim = softdem.Simulation(scene, state, softdem.Options(dt=dt, threads=threads))
-    sim.advance_to(warmup)
-    return sim
+    if warmup not in _WARM:
+        sim = softdem.Simulation(scene, softdem.State.load(softdem.PAPER_BED_SETTLED),
+                                 softdem.Options(dt=1e-5, threads=1))
+        sim.advance_to(warmup)
+        _WARM[warmup] = sim.state()
+    return softdem.Simulation(scene, _WARM[warmup], softdem.Options(dt=dt, threads=threads))
 
 
 def _window(sim, duration):
@@ -161,7 +198,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--quick", action="store_true", help="short runs, no settling timing")
     ap.add_argument("--duration", type=float, default=None,
                     help="simulated seconds timed per case (default 0.05; --quick 0.01); "
-                         "at dt < 1e-5 a tenth of it, rounded to whole drive periods (>= 1)")
+                         "at dt < 1e-5 a tenth of it, rounded to whole drive periods (>= 1); "
+                         "with --vs-liggghts also each side-by-side round's span "
+                         "(default 0.1, at least 0.03)")
     ap.add_argument("--repeat", type=int, default=None, help="timed repeats, best kept")
     ap.add_argument("--dts", default="1e-5,1e-6", help="time steps [s], comma separated")
     ap.add_argument("--threads", default="1,2", help="thread counts, comma separated")
@@ -187,8 +226,11 @@ def main(argv: list[str] | None = None) -> int:
             period = 1.0 / 100.0
             span = dur if dt >= 1e-5 else dur / 10
             span = max(1, round(span / period)) * period
-            # the same physical window for every step: after the floor's start-up jolt
-            warm = 0.005 if args.quick else 0.02
+            # the same physical window for every step and thread count, in the vibrated
+            # steady state (the bed compresses through the first 0.1 s: the live contacts
+            # grow from about 850 to 1700-2400, and with them the work per step; a window at
+            # 0.02 s ran 1.4-1.8x faster per step than one at 0.1 s)
+            warm = 0.1
             r, wps, wall, steps, rel, reb = _case(dt, th, span, warmup=warm, repeat=rep)
             rates[(dt, th)] = r
             print(f"  dt = {dt:.0e} s, {th} thread{'s' if th > 1 else ' '}: {r:.3e} particle-steps/s "
@@ -209,18 +251,25 @@ def main(argv: list[str] | None = None) -> int:
             if lig.error:
                 print(f"  LIGGGHTS: {lig.error}")
                 return 0
-            sims = {th: _bed(1e-5, th, 0.005 if args.quick else 0.02) for th in ths}
+            # every round starts both codes from their settled beds at t = 0 and runs the same
+            # span: LIGGGHTS's deck restarts from its settled restart each time, and the work
+            # per step grows as the bed is thrown, lands and compresses (the live contacts
+            # go from about 850 to 2400 within 0.1 s), so a softdem bed carried on from round
+            # to round compared its later, denser phase with LIGGGHTS's first one (the ratio
+            # fell from 1.62 in round 1 to 1.09 in round 6 for that reason alone)
             # at least 0.03 s (3000 steps): LIGGGHTS's loop time includes its set-up of the
             # run (restart, mesh, first neighbour build), which made 0.01 s windows read
             # 1.1-1.4e6 where 0.05 s ones read 2.7-3.1e6 minutes later
-            span = max(3, round(dur / 0.01)) * 0.01
+            span = args.duration if args.duration else 0.1
+            span = max(3, round(span / 0.01)) * 0.01
             ratios = {th: [] for th in ths}
-            print(f"  side by side, dt = 1e-5, {rep} alternated rounds of {span:g} s simulated each:")
+            print(f"  side by side, dt = 1e-5, {rep} alternated rounds, each code from its settled "
+                  f"bed through the same {span:g} s:")
             for r in range(rep):
                 ref = lig.window(span)
                 line = f"    round {r + 1}: LIGGGHTS 3.8, 1 process {ref:.3e}"
                 for th in ths:
-                    rate = _window(sims[th], span)[0]
+                    rate = _window(_bed(1e-5, th, 0.0), span)[0]
                     ratios[th].append(rate / ref)
                     line += f"; softdem {th} thread{'s' if th > 1 else ''} {rate:.3e} ({rate / ref:.2f}x)"
                 print(line)
