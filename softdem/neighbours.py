@@ -35,7 +35,12 @@ R_, M_, IM_, II_, OWN_ = 0, 1, 2, 3, 4
 NPC = 5             # pc: radius, mass, 1/m, 1/I, 'own' flag (see 7. in rebuild)
 NPH = 10            # ph: floor delta(3), floor S_t, lid delta(3), lid S_t, floor and lid 'stuck' flags
 NH = 5              # per entry history: delta(3), S_t, 'stuck at the previous step' (ledger, see contact.py)
-CONTACT_COST = 3.0   # work of a contact in the force loop, in distance checks (chunking)
+# work of a contact in the force loop, in distance checks (chunking).  Measured in the vibrated
+# steady state (one thread, perf): an entry ~23 ns, a live contact ~124 ns more.  4.5 against
+# the earlier 3 (set in the settled bed's light phase): the two threads' waits after the force
+# pass fell from 17% to 12% (mean over 8 windows of 5 ms, both threads summed), two threads
+# paired 1.01-1.015x (80 rounds); 6 swung the imbalance to the other thread (15%)
+CONTACT_COST = 4.5
 FINISH_COST = 2.5    # finishing and drifting a particle, in distance checks (chunking)
 
 

@@ -45,7 +45,12 @@ removed): 1.065x; the chunks as slabs across x instead of z (cells ordered x fir
 chunk weights computed twice, the second time without the finish of the layer left to the
 second pass): the waits after the force pass fell to 1-7%, but two threads ran 0.86x (one
 thread 1.03x): the layer left to the second pass became two slabs, a third of a chunk,
-interleaved in memory with the particles the other thread writes in its force pass.
+interleaved in memory with the particles the other thread writes in its force pass.  Kept: a
+contact's chunking weight 4.5 distance checks instead of 3 (``neighbours.CONTACT_COST``; in
+the steady state an entry costs about 23 ns and a live contact about 124 ns more): the waits
+after the force pass fell from 17% to 12% (both threads summed, mean of 8 windows of 5 ms),
+two threads paired 1.015x (median of 80 rounds, within the noise); 6 swung the imbalance to
+the other thread (15%).
 
 Fifth session (2026-12-12; paired in one process against the build before each, 40
 alternated rounds of 0.002 s, one thread): a particle's wall-force partials written only at a
