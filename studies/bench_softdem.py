@@ -41,7 +41,10 @@ finish and the drift: 1.00x; the damping correction from 1/m_a + 1/m_b, the tang
 rescale by its series in the small turn of one step, and one reciprocal for the sliding
 spring's three divisions, together: 1.00x (median; mean 1.02x); the upper bound of the
 ledger's per-contact cost (the 18 of a contact's 30 buffer updates that only the ledger reads,
-removed): 1.065x; the chunks as slabs across x instead of z (cells ordered x first, and the
+removed): 1.065x, and with the finish's reads of those columns too (the whole booking of the
+pair dissipation): 1.08x (median of 80 rounds; mean 1.09x); the entry loop in two passes, the
+first keeping the entries in contact by a count instead of a jump, the second doing their work:
+1.005x (bit-identical); the chunks as slabs across x instead of z (cells ordered x first, and the
 chunk weights computed twice, the second time without the finish of the layer left to the
 second pass): the waits after the force pass fell to 1-7%, but two threads ran 0.86x (one
 thread 1.03x): the layer left to the second pass became two slabs, a third of a chunk,
