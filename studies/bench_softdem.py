@@ -44,7 +44,10 @@ ledger's per-contact cost (the 18 of a contact's 30 buffer updates that only the
 removed): 1.065x, and with the finish's reads of those columns too (the whole booking of the
 pair dissipation): 1.08x (median of 80 rounds; mean 1.09x); the entry loop in two passes, the
 first keeping the entries in contact by a count instead of a jump, the second doing their work:
-1.005x (bit-identical); the chunks as slabs across x instead of z (cells ordered x first, and the
+1.005x (bit-identical); row a's force and torque then summed in registers: 0.98x; skins of
+0.15, 0.4 and 0.6 R against the default 0.25 R (rebuilds every 82, 300, 650 steps against 153):
+one thread 1.00x, 1.02x, 0.95x, two threads 1.01x (0.4 R) and 0.97x (0.6 R), medians of 60
+rounds; the chunks as slabs across x instead of z (cells ordered x first, and the
 chunk weights computed twice, the second time without the finish of the layer left to the
 second pass): the waits after the force pass fell to 1-7%, but two threads ran 0.86x (one
 thread 1.03x): the layer left to the second pass became two slabs, a third of a chunk,
