@@ -126,7 +126,8 @@ Sixth session (no engine change): the full bench on a calm host, 4.2e5 / 4.7e5 c
 CPU second at 0.1 / 0.4 (N = 1000), 3.4e5 / 4.1e5 (N = 10000): 5.0-7.6x DynamO's figures, the
 weakest N = 10000 at 0.4 (5.0-5.6x); a quick bench an hour earlier read 3.9e5 there (4.8-5.4x),
 and runs of 2e5 and 1e6 collisions alternated in one process 3.9-5.1e5 (the host's drift, not
-the run's length); the paper bed 7 s in 31.6 s wall.
+the run's length); the paper bed 7 s in 31.6 s wall.  The riding test skipped without a
+floor, paired again (32 rounds, N = 10000, 0.4): 0.977x.
 
 Earlier rounds (paired, within 3%): a lower bound c / (-2 b) skipping the root of pairs that
 cannot beat the best so far; the pair time computed without branches; skipping the riding test

@@ -25,7 +25,11 @@ they grow from about 850 (the settled bed as the floor first throws it) to 1700-
 t = 0.03 s and 3.5e6 at 0.1 s.  The earlier sessions' pairings (windows at 0.005-0.02 s) and
 this bench's cases (from 0.02 s) timed the light phase only; the cases now start at 0.1 s.
 Where a steady-state step goes on one thread (perf, t = 0.1 s): the entry loop 23%, the
-contact law 47%, finishing and drifting 27%.  The side-by-side rounds were biased the same
+contact law 47%, finishing and drifting 27%.  Timed alone on a steady-state list (6070
+entries, 1956 contacts): the entry test 7 ns an entry (43-58 us a step), the force pass
+about 310 us, so about 130 ns a contact, of which the contact law itself (``hertz_mindlin``
+in a tight loop over the same contacts) is 44.5 ns: the rest is the contact's loads, its 30
+buffer updates and its history stores (the law written with selects ran 58.9 ns there).  The side-by-side rounds were biased the same
 way: LIGGGHTS restarted from its settled bed every round while softdem's bed carried on into
 its denser phase (the ratio fell 1.62, 1.33, 1.22, 1.20, 1.12, 1.09 over six rounds of
 0.03 s); each round now starts both codes from their settled beds over the same span (default
