@@ -93,11 +93,10 @@ def _n_cross(nx, ny, nz, fx, fy, fz):
 
 
 @njit_inline
-def _torque_pair(fbc, a, b, q, ra, rb, nx, ny, nz, fx, fy, fz):
-    """A tangential force f at the contact point, n from b to a: the torque -R (n x f) on both
-    spheres, added to columns q..q+2 of rows a and b (the same on either side: f acts on a,
-    -f at the opposite branch vector on b)."""
-    cx, cy, cz = _n_cross(nx, ny, nz, fx, fy, fz)
+def _torque_pair(fbc, a, b, q, ra, rb, cx, cy, cz):
+    """A tangential force f at the contact point, n from b to a, c = n x f: the torque
+    -R (n x f) on both spheres, added to columns q..q+2 of rows a and b (the same on either
+    side: f acts on a, -f at the opposite branch vector on b)."""
     fbc[a, q] -= ra * cx
     fbc[a, q + 1] -= ra * cy
     fbc[a, q + 2] -= ra * cz
@@ -113,295 +112,305 @@ def _bin(edges, z):
     return np.searchsorted(edges, z, side="right") - 1
 
 
+# The force pass gathers each live contact's inputs into a block of up to BLK contacts (one
+# field after another, BST apart: compile-time offsets, so that LLVM proves the fields apart
+# and vectorizes the law, ``_law_block``), evaluates the block's contact law in one vector
+# loop, and adds its forces to the buffers in entry order (``_scatter_block``): the same
+# arithmetic in the same order as one contact at a time, so the trajectory is bit for bit the
+# same.  In the vibrated steady state of the paper bed the law cost 43 ns a contact one at a
+# time (five square roots and four divisions in sequence, and the slide test's jump) and 17 ns
+# in the vector loop; a step, paired in one process against the one-at-a-time kernel, 1.05x
+# with blocks of 64, 1.065-1.10x with 128 and the padded stride; 256 no better, 512 0.91x.
+# Writing every entry to the block and keeping the live ones by a count (no jump on the
+# contact test) was slower (1.03x against 1.065x).
+BLK = 128
+# the field stride, padded: fields 1 KiB apart fall in the same few L1 sets and alias in the
+# 4 KiB store-forwarding check
+BST = BLK + 8
+# inputs, written by the entry loop
+(B_DX, B_DY, B_DZ, B_RS, B_VX, B_VY, B_VZ, B_SX, B_SY, B_SZ, B_H0, B_H1, B_H2, B_SP, B_STK,
+ B_SRR, B_SMM) = range(17)
+# outputs of the law
+(B_AL, B_NX, B_NY, B_NZ, B_UX, B_UY, B_UZ, B_FX, B_FY, B_FZ, B_FD, B_BX, B_BY, B_BZ, B_CX,
+ B_CY, B_CZ, B_EX, B_EY, B_EZ, B_G0, B_G1, B_G2, B_ST, B_QT, B_FL) = range(17, 43)
+NBF = 43
+# the row sums of _close_rows (sums)
+(S_PW, S_QPF, S_FFL, S_FLD, S_EPPN, S_EPPT, S_EPFN, S_EPFT, S_DM, S_BD) = range(10)
+NSUM = 10
+
+
 @njit
-def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
-          pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm, zf, vf, vfh,
-          dtinc, edges, kick, drift):
-    """One pass over the rows lo..hi.
+def _law_block(blk, n, rot, e2, g8, cn, ct, mu, clamp, dtinc, gdt):
+    """The contact law of the block's first n contacts (``contact.hertz_mindlin``), inputs
+    and outputs in the fields of ``blk`` (B_*): one loop without stores between fields that
+    could overlap, which LLVM vectorizes (if-converting the law's branches: both outcomes
+    computed, the same bits)."""
+    for jj in range(n):
+        j = np.uint64(jj)
+        dx = blk[B_DX * BST + j]
+        dy = blk[B_DY * BST + j]
+        dz = blk[B_DZ * BST + j]
+        d2 = dx * dx + dy * dy + dz * dz
+        d = math.sqrt(d2)
+        inv = 1.0 / d
+        nx = dx * inv
+        ny = dy * inv
+        nz = dz * inv
+        alpha = blk[B_RS * BST + j] - d
+        # relative velocity of the contact point (half-step velocities):
+        # v_i - v_j - (R_i w_i + R_j w_j) x n
+        vhx = blk[B_VX * BST + j]
+        vhy = blk[B_VY * BST + j]
+        vhz = blk[B_VZ * BST + j]
+        if rot:
+            sx = blk[B_SX * BST + j]
+            sy = blk[B_SY * BST + j]
+            sz = blk[B_SZ * BST + j]
+            vhx -= sy * nz - sz * ny
+            vhy -= sz * nx - sx * nz
+            vhz -= sx * ny - sy * nx
+        (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, stk) = hertz_mindlin(
+            alpha, nx, ny, nz, vhx, vhy, vhz, vhx, vhy, vhz,
+            blk[B_H0 * BST + j], blk[B_H1 * BST + j], blk[B_H2 * BST + j], blk[B_SP * BST + j],
+            blk[B_SRR * BST + j], blk[B_SMM * BST + j], e2, g8, cn, ct, mu, clamp, dtinc,
+            blk[B_STK * BST + j], gdt)
+        blk[B_AL * BST + j] = alpha
+        blk[B_NX * BST + j] = nx
+        blk[B_NY * BST + j] = ny
+        blk[B_NZ * BST + j] = nz
+        blk[B_UX * BST + j] = vhx
+        blk[B_UY * BST + j] = vhy
+        blk[B_UZ * BST + j] = vhz
+        blk[B_FX * BST + j] = fn * nx + ftx
+        blk[B_FY * BST + j] = fn * ny + fty
+        blk[B_FZ * BST + j] = fn * nz + ftz
+        blk[B_FD * BST + j] = fn - fel
+        blk[B_BX * BST + j] = bx
+        blk[B_BY * BST + j] = by
+        blk[B_BZ * BST + j] = bz
+        cx, cy, cz = _n_cross(nx, ny, nz, ftx, fty, ftz)
+        blk[B_CX * BST + j] = cx
+        blk[B_CY * BST + j] = cy
+        blk[B_CZ * BST + j] = cz
+        ex, ey, ez = _n_cross(nx, ny, nz, bx, by, bz)
+        blk[B_EX * BST + j] = ex
+        blk[B_EY * BST + j] = ey
+        blk[B_EZ * BST + j] = ez
+        blk[B_G0 * BST + j] = h0
+        blk[B_G1 * BST + j] = h1
+        blk[B_G2 * BST + j] = h2
+        blk[B_ST * BST + j] = st
+        blk[B_QT * BST + j] = q_t
+        blk[B_FL * BST + j] = stk
 
-    With ``forces``: the contact forces of these rows (chunk c: the rows bounds[c]..
-    bounds[c + 1]) into fb[c], ledger partials into acc[c].  With ``finish``: each particle's
-    step is finished once its force is complete (the buffers of chunks 0..cown hold all of
-    it): sum them (fixed order), add gravity, second half kick; the exact work of the
-    dissipative forces, dt F . v_{k+1}, into acc2[slot] (pp normal, pp tangential, pf normal,
-    pf tangential), a non-finite particle index into bad[slot].  With ``drift`` (after the
-    finish, or alone for the first step of a call): the next step's first half kick and
-    drift, and the largest squared displacement since the last rebuild into dmax[slot].
-    The slot is c in a pass with forces and nch + c in one without, so that the two passes of
-    a step report separately.
 
-    With forces, a chunk finishes and drifts each of its own particles right after its row:
-    in the half list row a is the last row of the chunk to add to particle a, and rows after
-    it read only particles b > a.  That is all of a's force, and nobody reads a again in the
-    pass, if no row of an earlier chunk lists a (then no earlier chunk adds to or reads it,
-    and later chunks' rows read only particles above their own start): the 'own' flag
-    ``pc[a, OWN_]`` of ``neighbours.rebuild``, and every particle of chunk 0.  The others, a
-    layer just above each chunk boundary, are finished by the second pass (``late``: finish
-    without forces, over the ranges of ``split_late``, which share that layer among the
-    chunks) once all the forces are in.  On one chunk the second pass is empty.  Which pass
-    and which chunk finish a particle does not change its arithmetic (only how the ledger's
-    partial sums are grouped)."""
-    n = pa.shape[0]
+@njit
+def _scatter_block(blk, bi, n, c, fbc, hist, pa, pc, rot, diag, ob, nbin, edges, dh, dtinc):
+    """Add the block's first n contacts (evaluated by ``_law_block``) to the force buffer
+    fbc, in entry order; store their histories; check their overlaps; book their dissipation
+    by height when asked.  Returns the sum of their discrete tangential amounts q_t."""
+    qpp = 0.0
+    for jj in range(n):
+        j = np.uint64(jj)
+        k = np.uint64(bi[j])
+        a = np.uint64(bi[BST + j])
+        b = np.uint64(bi[2 * BST + j])
+        ra = pc[a, R_]
+        rb = pc[b, R_]
+        alpha = blk[B_AL * BST + j]
+        if alpha > ob * min(ra, rb):
+            if diag[c, 0] == 0.0 or alpha / min(ra, rb) > diag[c, 3]:
+                diag[c, 0] = 1.0
+                diag[c, 1] = a
+                diag[c, 2] = b
+                diag[c, 3] = alpha / min(ra, rb)
+        nx = blk[B_NX * BST + j]
+        ny = blk[B_NY * BST + j]
+        nz = blk[B_NZ * BST + j]
+        fx = blk[B_FX * BST + j]
+        fy = blk[B_FY * BST + j]
+        fz = blk[B_FZ * BST + j]
+        fbc[a, 0] += fx
+        fbc[a, 1] += fy
+        fbc[a, 2] += fz
+        fbc[b, 0] -= fx
+        fbc[b, 1] -= fy
+        fbc[b, 2] -= fz
+        fd = blk[B_FD * BST + j]
+        fbc[a, 6] += fd * nx
+        fbc[a, 7] += fd * ny
+        fbc[a, 8] += fd * nz
+        fbc[b, 6] -= fd * nx
+        fbc[b, 7] -= fd * ny
+        fbc[b, 8] -= fd * nz
+        bx = blk[B_BX * BST + j]
+        by = blk[B_BY * BST + j]
+        bz = blk[B_BZ * BST + j]
+        q_t = blk[B_QT * BST + j]
+        if rot:
+            fbc[a, 9] += bx
+            fbc[a, 10] += by
+            fbc[a, 11] += bz
+            fbc[b, 9] -= bx
+            fbc[b, 10] -= by
+            fbc[b, 11] -= bz
+            # the torques of the booked force and of the tangential force
+            _torque_pair(fbc, a, b, 12, ra, rb, blk[B_EX * BST + j], blk[B_EY * BST + j],
+                         blk[B_EZ * BST + j])
+            hist[k, 0] = blk[B_G0 * BST + j]
+            hist[k, 1] = blk[B_G1 * BST + j]
+            hist[k, 2] = blk[B_G2 * BST + j]
+            hist[k, 3] = blk[B_ST * BST + j]
+            hist[k, 4] = blk[B_FL * BST + j]
+            _torque_pair(fbc, a, b, 3, ra, rb, blk[B_CX * BST + j], blk[B_CY * BST + j],
+                         blk[B_CZ * BST + j])
+            qpp += q_t
+        if nbin > 0:
+            ib = _bin(edges, pa[a, 2] - (ra - 0.5 * alpha) * nz)
+            if ib >= 0:
+                # the work of the dissipative forces at v_{k+1} ~ v_h + (dt/2) a_k
+                # (what the ledger books exactly per particle), plus the spring terms
+                hh = 0.5 * dtinc
+                ux = blk[B_UX * BST + j] + hh * (pa[a, F] * pc[a, IM_] - pa[b, F] * pc[b, IM_])
+                uy = blk[B_UY * BST + j] + hh * (pa[a, F + 1] * pc[a, IM_] - pa[b, F + 1] * pc[b, IM_])
+                uz = blk[B_UZ * BST + j] + hh * (pa[a, F + 2] * pc[a, IM_] - pa[b, F + 2] * pc[b, IM_])
+                if rot:
+                    sx = hh * (ra * pa[a, T] * pc[a, II_] + rb * pa[b, T] * pc[b, II_])
+                    sy = hh * (ra * pa[a, T + 1] * pc[a, II_] + rb * pa[b, T + 1] * pc[b, II_])
+                    sz = hh * (ra * pa[a, T + 2] * pc[a, II_] + rb * pa[b, T + 2] * pc[b, II_])
+                    ux -= sy * nz - sz * ny
+                    uy -= sz * nx - sx * nz
+                    uz -= sx * ny - sy * nx
+                pw_ = -(fd * (ux * nx + uy * ny + uz * nz) + bx * ux + by * uy + bz * uz)
+                dh[c, ib] += dtinc * pw_ + q_t
+    return qpp
+
+
+@njit
+def _close_rows(c, r0, r1, forces, finish, kick, drift, cown, sums, pa, pc, ph, bounds, fb,
+                pfb, dh, diag, xref, prm, iprm, zf, vf, vfh, dtinc, edges):
+    """The end of rows r0..r1 of a pass (see _pass): with ``forces`` each particle's wall
+    contacts (floor, lid) into fb[c] and pfb; then, where this pass finishes the particle,
+    its finish and its drift.  The pass's running sums (S_*) are in ``sums``; returns cown,
+    the last chunk whose buffer can hold a part of the particle's force."""
     nch = fb.shape[0]
     fbc = fb[c]
-    late = finish and not forces     # the second pass of a step
-    slot = c if forces else nch + c
-    if forces:
-        # the buffers are all zero here: each particle's rows are cleared where it is
-        # finished (below), which spares a sweep over the whole buffer per pass (10 us of a
-        # 200 us step of the paper bed)
-        for q in range(acc.shape[1]):
-            acc[c, q] = 0.0
-    lx, ly, lz = box[0], box[1], box[2]
-    hx, hy, hz = 0.5 * lx, 0.5 * ly, 0.5 * lz
-    px, py, pz = periodic[0], periodic[1], periodic[2]
+    late = finish and not forces
     rot = iprm[I_ROT] != 0
     clamp = iprm[I_CLAMP] != 0
     nbin = iprm[I_NBIN]
     ob = prm[P_OB]
-    gdt = prm[P_DT]
-    hdt = 0.5 * gdt
-    e2, g8, cn, ct, mu = prm[P_PP], prm[P_PP + 1], prm[P_PP + 2], prm[P_PP + 3], prm[P_PP + 4]
-    qpp = 0.0
+    dt = prm[P_DT]
+    hdt = 0.5 * dt
+    g = prm[P_G]
     e2f, g8f, cnf, ctf, muf = prm[P_PF], prm[P_PF + 1], prm[P_PF + 2], prm[P_PF + 3], prm[P_PF + 4]
     zl = prm[P_LID]
     has_floor = iprm[I_FLOOR] != 0
     has_lid = iprm[I_LID] != 0
     has_walls = has_floor or has_lid
-    pw = 0.0
-    qpf = 0.0
-    ffl = 0.0
-    fld = 0.0
-    g = prm[P_G]
-    dt = gdt
-    dm = 0.0
-    eppn = 0.0
-    eppt = 0.0
-    epfn = 0.0
-    epft = 0.0
-    bd = bad[slot]
-    cown = 0
-    while cown + 1 < nch and bounds[cown + 1] <= lo:
-        cown += 1
-    for a in range(lo, hi):
-        if forces:
-            xa, ya, za = pa[a, 0], pa[a, 1], pa[a, 2]
+    pw = sums[S_PW]
+    qpf = sums[S_QPF]
+    ffl = sums[S_FFL]
+    fld = sums[S_FLD]
+    eppn = sums[S_EPPN]
+    eppt = sums[S_EPPT]
+    epfn = sums[S_EPFN]
+    epft = sums[S_EPFT]
+    dm = sums[S_DM]
+    bd = np.int64(sums[S_BD])
+    for a in range(r0, r1):
+        if forces and has_walls:
             ra = pc[a, R_]
-            # row a's own sums go straight into fbc[a] (a contact is rare among the entries:
-            # 15 accumulators in registers spilled the entry loop's coordinates and box
-            # constants to the stack)
-            # unsigned entry and particle indices: numba emits no negative-index wraparound
-            # for them (3 instructions per array access of the entry loop; A/B 1.07-1.09x
-            # on one thread at dt = 1e-5, same process, alternated)
-            for k in range(np.uint64(start[a]), np.uint64(start[a + 1])):
-                b = np.uint64(nbr[k])
-                dx = xa - pa[b, 0]
-                dy = ya - pa[b, 1]
-                dz = za - pa[b, 2]
-                if px:
-                    if dx > hx:
-                        dx -= lx
-                    elif dx < -hx:
-                        dx += lx
-                if py:
-                    if dy > hy:
-                        dy -= ly
-                    elif dy < -hy:
-                        dy += ly
-                if pz:
-                    if dz > hz:
-                        dz -= lz
-                    elif dz < -hz:
-                        dz += lz
-                rb = pc[b, R_]
-                rs = ra + rb
-                d2 = dx * dx + dy * dy + dz * dz
-                if d2 >= rs * rs:
-                    # a contact's spring has S_t > 0 from its first step (alpha > 0): S_t alone
-                    # tells a lost contact from an entry that never touched
-                    if hist[k, 3] != 0.0:
-                        # contact lost: the energy left in the tangential spring is dissipated
-                        qq = 0.5 * hist[k, 3] * (hist[k, 0] ** 2 + hist[k, 1] ** 2 + hist[k, 2] ** 2)
-                        qpp += qq
+            za = pa[a, 2]
+            # pfb[a] is all zero here: it is written only at a wall contact and cleared
+            # where that particle is finished (a sweep per particle and step cost 6
+            # stores, and the finish 6 loads)
+            for side in range(2):
+                if side == 0:
+                    if not has_floor:
+                        continue
+                    alpha = ra - (za - zf)
+                    sg = 1.0
+                    o = 0
+                    zc = zf
+                    # the contact law sees half-step velocities: the floor's at t - dt/2
+                    vwall = vfh
+                else:
+                    if not has_lid:
+                        continue
+                    alpha = ra - (zl - za)
+                    sg = -1.0
+                    o = 4
+                    zc = zl
+                    vwall = 0.0
+                if alpha <= 0.0:
+                    # as for a pair: a spring has S_t > 0 from its first step
+                    if ph[a, o + 3] != 0.0:
+                        qq = 0.5 * ph[a, o + 3] * (ph[a, o] ** 2 + ph[a, o + 1] ** 2 + ph[a, o + 2] ** 2)
+                        qpf += qq
                         if nbin > 0:
-                            ib = _bin(edges, za - ra * dz / math.sqrt(d2))
+                            ib = _bin(edges, zc)
                             if ib >= 0:
                                 dh[c, ib] += qq
-                        hist[k, 0] = 0.0
-                        hist[k, 1] = 0.0
-                        hist[k, 2] = 0.0
-                        hist[k, 3] = 0.0
-                        hist[k, 4] = 0.0
+                        for q in range(4):
+                            ph[a, o + q] = 0.0
+                        ph[a, 8 + side] = 0.0
                     continue
-                d = math.sqrt(d2)
-                inv = 1.0 / d
-                nx = dx * inv
-                ny = dy * inv
-                nz = dz * inv
-                alpha = rs - d
-                if alpha > ob * min(ra, rb):
-                    if diag[c, 0] == 0.0 or alpha / min(ra, rb) > diag[c, 3]:
+                if alpha > ob * ra:
+                    if diag[c, 0] == 0.0 or alpha / ra > diag[c, 3]:
                         diag[c, 0] = 1.0
                         diag[c, 1] = a
-                        diag[c, 2] = b
-                        diag[c, 3] = alpha / min(ra, rb)
-                # relative velocity of the contact point (half-step velocities):
-                # v_i - v_j - (R_i w_i + R_j w_j) x n
-                vhx = pa[a, V] - pa[b, V]
-                vhy = pa[a, V + 1] - pa[b, V + 1]
-                vhz = pa[a, V + 2] - pa[b, V + 2]
+                        diag[c, 2] = -1.0 - side
+                        diag[c, 3] = alpha / ra
+                # n = (0, 0, sg); contact point velocity v - R w x n - v_wall
+                vhx = pa[a, V]
+                vhy = pa[a, V + 1]
+                vhz = pa[a, V + 2] - vwall
                 if rot:
-                    sx = ra * pa[a, W] + rb * pa[b, W]
-                    sy = ra * pa[a, W + 1] + rb * pa[b, W + 1]
-                    sz = ra * pa[a, W + 2] + rb * pa[b, W + 2]
-                    vhx -= sy * nz - sz * ny
-                    vhy -= sz * nx - sx * nz
-                    vhz -= sx * ny - sy * nx
+                    vhx -= sg * ra * pa[a, W + 1]
+                    vhy += sg * ra * pa[a, W]
                 (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, stk) = hertz_mindlin(
-                    alpha, nx, ny, nz, vhx, vhy, vhz, vhx, vhy, vhz,
-                    hist[k, 0], hist[k, 1], hist[k, 2], hist[k, 3],
-                    esrr[k], esmm[k], e2, g8, cn, ct, mu, clamp, dtinc, hist[k, 4], gdt)
-                fx = fn * nx + ftx
-                fy = fn * ny + fty
-                fz = fn * nz + ftz
-                fbc[a, 0] += fx
-                fbc[a, 1] += fy
+                    alpha, 0.0, 0.0, sg, vhx, vhy, vhz, vhx, vhy, vhz,
+                    ph[a, o], ph[a, o + 1], ph[a, o + 2], ph[a, o + 3],
+                    math.sqrt(ra), math.sqrt(pc[a, M_]), e2f, g8f, cnf, ctf, muf, clamp, dtinc,
+                    ph[a, 8 + side], dt)
+                fz = sg * fn + ftz
+                pfb[a, side] += sg * (fn - fel)
+                pfb[a, 2] += bx
+                pfb[a, 3] += by
+                pfb[a, 4] += ra * sg * by
+                pfb[a, 5] -= ra * sg * bx
+                fbc[a, 0] += ftx
+                fbc[a, 1] += fty
                 fbc[a, 2] += fz
-                fbc[b, 0] -= fx
-                fbc[b, 1] -= fy
-                fbc[b, 2] -= fz
-                fd = fn - fel
-                fbc[a, 6] += fd * nx
-                fbc[a, 7] += fd * ny
-                fbc[a, 8] += fd * nz
-                fbc[b, 6] -= fd * nx
-                fbc[b, 7] -= fd * ny
-                fbc[b, 8] -= fd * nz
+                if side == 0:
+                    pw += fz * vf
+                    ffl += fz
+                else:
+                    fld += fz
                 if rot:
-                    fbc[a, 9] += bx
-                    fbc[a, 10] += by
-                    fbc[a, 11] += bz
-                    fbc[b, 9] -= bx
-                    fbc[b, 10] -= by
-                    fbc[b, 11] -= bz
-                    _torque_pair(fbc, a, b, 12, ra, rb, nx, ny, nz, bx, by, bz)
-                    hist[k, 0] = h0
-                    hist[k, 1] = h1
-                    hist[k, 2] = h2
-                    hist[k, 3] = st
-                    hist[k, 4] = stk
-                    _torque_pair(fbc, a, b, 3, ra, rb, nx, ny, nz, ftx, fty, ftz)
-                    qpp += q_t
+                    ph[a, o] = h0
+                    ph[a, o + 1] = h1
+                    ph[a, o + 2] = h2
+                    ph[a, o + 3] = st
+                    ph[a, 8 + side] = stk
+                    # torque -R (n x F_t), n = (0, 0, sg)
+                    fbc[a, 3] += ra * sg * fty
+                    fbc[a, 4] -= ra * sg * ftx
+                    qpf += q_t
                 if nbin > 0:
-                    ib = _bin(edges, za - (ra - 0.5 * alpha) * nz)
+                    ib = _bin(edges, zc)
                     if ib >= 0:
-                        # the work of the dissipative forces at v_{k+1} ~ v_h + (dt/2) a_k
-                        # (what the ledger books exactly per particle), plus the spring terms
                         hh = 0.5 * dtinc
-                        ux = vhx + hh * (pa[a, F] * pc[a, IM_] - pa[b, F] * pc[b, IM_])
-                        uy = vhy + hh * (pa[a, F + 1] * pc[a, IM_] - pa[b, F + 1] * pc[b, IM_])
-                        uz = vhz + hh * (pa[a, F + 2] * pc[a, IM_] - pa[b, F + 2] * pc[b, IM_])
+                        ux = vhx + hh * pa[a, F] * pc[a, IM_]
+                        uy = vhy + hh * pa[a, F + 1] * pc[a, IM_]
+                        uz = pa[a, V + 2] + hh * pa[a, F + 2] * pc[a, IM_] - (vf if side == 0 else 0.0)
                         if rot:
-                            sx = hh * (ra * pa[a, T] * pc[a, II_] + rb * pa[b, T] * pc[b, II_])
-                            sy = hh * (ra * pa[a, T + 1] * pc[a, II_] + rb * pa[b, T + 1] * pc[b, II_])
-                            sz = hh * (ra * pa[a, T + 2] * pc[a, II_] + rb * pa[b, T + 2] * pc[b, II_])
-                            ux -= sy * nz - sz * ny
-                            uy -= sz * nx - sx * nz
-                            uz -= sx * ny - sy * nx
-                        pw_ = -(fd * (ux * nx + uy * ny + uz * nz) + bx * ux + by * uy + bz * uz)
+                            ux -= sg * ra * hh * pa[a, T + 1] * pc[a, II_]
+                            uy += sg * ra * hh * pa[a, T] * pc[a, II_]
+                        pw_ = -(sg * (fn - fel) * uz + bx * ux + by * uy)
                         dh[c, ib] += dtinc * pw_ + q_t
-            if has_walls:
-                ra = pc[a, R_]
-                za = pa[a, 2]
-                # pfb[a] is all zero here: it is written only at a wall contact and cleared
-                # where that particle is finished (a sweep per particle and step cost 6
-                # stores, and the finish 6 loads)
-                for side in range(2):
-                    if side == 0:
-                        if not has_floor:
-                            continue
-                        alpha = ra - (za - zf)
-                        sg = 1.0
-                        o = 0
-                        zc = zf
-                        # the contact law sees half-step velocities: the floor's at t - dt/2
-                        vwall = vfh
-                    else:
-                        if not has_lid:
-                            continue
-                        alpha = ra - (zl - za)
-                        sg = -1.0
-                        o = 4
-                        zc = zl
-                        vwall = 0.0
-                    if alpha <= 0.0:
-                        # as for a pair: a spring has S_t > 0 from its first step
-                        if ph[a, o + 3] != 0.0:
-                            qq = 0.5 * ph[a, o + 3] * (ph[a, o] ** 2 + ph[a, o + 1] ** 2 + ph[a, o + 2] ** 2)
-                            qpf += qq
-                            if nbin > 0:
-                                ib = _bin(edges, zc)
-                                if ib >= 0:
-                                    dh[c, ib] += qq
-                            for q in range(4):
-                                ph[a, o + q] = 0.0
-                            ph[a, 8 + side] = 0.0
-                        continue
-                    if alpha > ob * ra:
-                        if diag[c, 0] == 0.0 or alpha / ra > diag[c, 3]:
-                            diag[c, 0] = 1.0
-                            diag[c, 1] = a
-                            diag[c, 2] = -1.0 - side
-                            diag[c, 3] = alpha / ra
-                    # n = (0, 0, sg); contact point velocity v - R w x n - v_wall
-                    vhx = pa[a, V]
-                    vhy = pa[a, V + 1]
-                    vhz = pa[a, V + 2] - vwall
-                    if rot:
-                        vhx -= sg * ra * pa[a, W + 1]
-                        vhy += sg * ra * pa[a, W]
-                    (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, stk) = hertz_mindlin(
-                        alpha, 0.0, 0.0, sg, vhx, vhy, vhz, vhx, vhy, vhz,
-                        ph[a, o], ph[a, o + 1], ph[a, o + 2], ph[a, o + 3],
-                        math.sqrt(ra), math.sqrt(pc[a, M_]), e2f, g8f, cnf, ctf, muf, clamp, dtinc,
-                        ph[a, 8 + side], gdt)
-                    fz = sg * fn + ftz
-                    pfb[a, side] += sg * (fn - fel)
-                    pfb[a, 2] += bx
-                    pfb[a, 3] += by
-                    pfb[a, 4] += ra * sg * by
-                    pfb[a, 5] -= ra * sg * bx
-                    fbc[a, 0] += ftx
-                    fbc[a, 1] += fty
-                    fbc[a, 2] += fz
-                    if side == 0:
-                        pw += fz * vf
-                        ffl += fz
-                    else:
-                        fld += fz
-                    if rot:
-                        ph[a, o] = h0
-                        ph[a, o + 1] = h1
-                        ph[a, o + 2] = h2
-                        ph[a, o + 3] = st
-                        ph[a, 8 + side] = stk
-                        # torque -R (n x F_t), n = (0, 0, sg)
-                        fbc[a, 3] += ra * sg * fty
-                        fbc[a, 4] -= ra * sg * ftx
-                        qpf += q_t
-                    if nbin > 0:
-                        ib = _bin(edges, zc)
-                        if ib >= 0:
-                            hh = 0.5 * dtinc
-                            ux = vhx + hh * pa[a, F] * pc[a, IM_]
-                            uy = vhy + hh * pa[a, F + 1] * pc[a, IM_]
-                            uz = pa[a, V + 2] + hh * pa[a, F + 2] * pc[a, IM_] - (vf if side == 0 else 0.0)
-                            if rot:
-                                ux -= sg * ra * hh * pa[a, T + 1] * pc[a, II_]
-                                uy += sg * ra * hh * pa[a, T] * pc[a, II_]
-                            pw_ = -(sg * (fn - fel) * uz + bx * ux + by * uy)
-                            dh[c, ib] += dtinc * pw_ + q_t
-        # which pass finishes (and drifts) particle a: see the docstring
+        # which pass finishes (and drifts) particle a: see _pass
         if forces:
             mine = c == 0 or pc[a, OWN_] != 0.0
         elif late:
@@ -489,20 +498,175 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                 ii = pc[a, II_]
                 for q in range(3):
                     pa[a, W + q] += hdt * pa[a, T + q] * ii
+    sums[S_PW] = pw
+    sums[S_QPF] = qpf
+    sums[S_FFL] = ffl
+    sums[S_FLD] = fld
+    sums[S_EPPN] = eppn
+    sums[S_EPPT] = eppt
+    sums[S_EPFN] = epfn
+    sums[S_EPFT] = epft
+    sums[S_DM] = dm
+    sums[S_BD] = bd
+    return cown
+
+
+@njit
+def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
+          pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, iprm, zf, vf, vfh,
+          dtinc, edges, kick, drift):
+    """One pass over the rows lo..hi.
+
+    With ``forces``: the contact forces of these rows (chunk c: the rows bounds[c]..
+    bounds[c + 1]) into fb[c], ledger partials into acc[c].  With ``finish``: each particle's
+    step is finished once its force is complete (the buffers of chunks 0..cown hold all of
+    it): sum them (fixed order), add gravity, second half kick; the exact work of the
+    dissipative forces, dt F . v_{k+1}, into acc2[slot] (pp normal, pp tangential, pf normal,
+    pf tangential), a non-finite particle index into bad[slot].  With ``drift`` (after the
+    finish, or alone for the first step of a call): the next step's first half kick and
+    drift, and the largest squared displacement since the last rebuild into dmax[slot].
+    The slot is c in a pass with forces and nch + c in one without, so that the two passes of
+    a step report separately.
+
+    With forces, a chunk finishes and drifts each of its own particles once the block of
+    contacts holding its row's last one has been added (``_close_rows``, after each full
+    block and at the end): in the half list row a is the last row of the chunk to add to
+    particle a, and rows after it read only particles b > a.  That is all of a's force, and
+    nobody reads a again in the pass, if no row of an earlier chunk lists a (then no earlier
+    chunk adds to or reads it, and later chunks' rows read only particles above their own
+    start): the 'own' flag ``pc[a, OWN_]`` of ``neighbours.rebuild``, and every particle of
+    chunk 0.  The others, a layer just above each chunk boundary, are finished by the second
+    pass (``late``: finish without forces, over the ranges of ``split_late``, which share
+    that layer among the chunks) once all the forces are in.  On one chunk the second pass
+    is empty.  Which pass and which chunk finish a particle does not change its arithmetic
+    (only how the ledger's partial sums are grouped)."""
+    nch = fb.shape[0]
+    fbc = fb[c]
+    slot = c if forces else nch + c
+    sums = np.zeros(NSUM)
+    sums[S_BD] = bad[slot]
+    cown = 0
+    while cown + 1 < nch and bounds[cown + 1] <= lo:
+        cown += 1
+    fin = lo
+    qpp = 0.0
+    if forces:
+        # the buffers are all zero here: each particle's rows are cleared where it is
+        # finished (_close_rows), which spares a sweep over the whole buffer per pass (10 us
+        # of a 200 us step of the paper bed)
+        for q in range(acc.shape[1]):
+            acc[c, q] = 0.0
+        lx, ly, lz = box[0], box[1], box[2]
+        hx, hy, hz = 0.5 * lx, 0.5 * ly, 0.5 * lz
+        px, py, pz = periodic[0], periodic[1], periodic[2]
+        rot = iprm[I_ROT] != 0
+        clamp = iprm[I_CLAMP] != 0
+        nbin = iprm[I_NBIN]
+        ob = prm[P_OB]
+        gdt = prm[P_DT]
+        e2, g8, cn, ct, mu = prm[P_PP], prm[P_PP + 1], prm[P_PP + 2], prm[P_PP + 3], prm[P_PP + 4]
+        blk = np.empty(NBF * BST)
+        bi = np.empty(3 * BST, np.int64)
+        nb = 0
+        for a in range(lo, hi):
+            xa, ya, za = pa[a, 0], pa[a, 1], pa[a, 2]
+            ra = pc[a, R_]
+            # unsigned entry and particle indices: numba emits no negative-index wraparound
+            # for them (3 instructions per array access of the entry loop; A/B 1.07-1.09x
+            # on one thread at dt = 1e-5, same process, alternated)
+            for k in range(np.uint64(start[a]), np.uint64(start[a + 1])):
+                b = np.uint64(nbr[k])
+                dx = xa - pa[b, 0]
+                dy = ya - pa[b, 1]
+                dz = za - pa[b, 2]
+                if px:
+                    if dx > hx:
+                        dx -= lx
+                    elif dx < -hx:
+                        dx += lx
+                if py:
+                    if dy > hy:
+                        dy -= ly
+                    elif dy < -hy:
+                        dy += ly
+                if pz:
+                    if dz > hz:
+                        dz -= lz
+                    elif dz < -hz:
+                        dz += lz
+                rb = pc[b, R_]
+                rs = ra + rb
+                d2 = dx * dx + dy * dy + dz * dz
+                if d2 >= rs * rs:
+                    # a contact's spring has S_t > 0 from its first step (alpha > 0): S_t alone
+                    # tells a lost contact from an entry that never touched
+                    if hist[k, 3] != 0.0:
+                        # contact lost: the energy left in the tangential spring is dissipated
+                        qq = 0.5 * hist[k, 3] * (hist[k, 0] ** 2 + hist[k, 1] ** 2 + hist[k, 2] ** 2)
+                        qpp += qq
+                        if nbin > 0:
+                            ib = _bin(edges, za - ra * dz / math.sqrt(d2))
+                            if ib >= 0:
+                                dh[c, ib] += qq
+                        hist[k, 0] = 0.0
+                        hist[k, 1] = 0.0
+                        hist[k, 2] = 0.0
+                        hist[k, 3] = 0.0
+                        hist[k, 4] = 0.0
+                    continue
+                # a live contact: its inputs into the block
+                j = np.uint64(nb)
+                blk[B_DX * BST + j] = dx
+                blk[B_DY * BST + j] = dy
+                blk[B_DZ * BST + j] = dz
+                blk[B_RS * BST + j] = rs
+                blk[B_VX * BST + j] = pa[a, V] - pa[b, V]
+                blk[B_VY * BST + j] = pa[a, V + 1] - pa[b, V + 1]
+                blk[B_VZ * BST + j] = pa[a, V + 2] - pa[b, V + 2]
+                if rot:
+                    blk[B_SX * BST + j] = ra * pa[a, W] + rb * pa[b, W]
+                    blk[B_SY * BST + j] = ra * pa[a, W + 1] + rb * pa[b, W + 1]
+                    blk[B_SZ * BST + j] = ra * pa[a, W + 2] + rb * pa[b, W + 2]
+                blk[B_H0 * BST + j] = hist[k, 0]
+                blk[B_H1 * BST + j] = hist[k, 1]
+                blk[B_H2 * BST + j] = hist[k, 2]
+                blk[B_SP * BST + j] = hist[k, 3]
+                blk[B_STK * BST + j] = hist[k, 4]
+                blk[B_SRR * BST + j] = esrr[k]
+                blk[B_SMM * BST + j] = esmm[k]
+                bi[j] = k
+                bi[BST + j] = a
+                bi[2 * BST + j] = b
+                nb += 1
+                if nb == BLK:
+                    _law_block(blk, nb, rot, e2, g8, cn, ct, mu, clamp, dtinc, gdt)
+                    qpp += _scatter_block(blk, bi, nb, c, fbc, hist, pa, pc, rot, diag, ob,
+                                          nbin, edges, dh, dtinc)
+                    nb = 0
+                    # rows fin..a - 1 are complete
+                    cown = _close_rows(c, fin, a, forces, finish, kick, drift, cown, sums, pa,
+                                       pc, ph, bounds, fb, pfb, dh, diag, xref, prm, iprm, zf,
+                                       vf, vfh, dtinc, edges)
+                    fin = a
+        _law_block(blk, nb, rot, e2, g8, cn, ct, mu, clamp, dtinc, gdt)
+        qpp += _scatter_block(blk, bi, nb, c, fbc, hist, pa, pc, rot, diag, ob, nbin, edges,
+                              dh, dtinc)
+    _close_rows(c, fin, hi, forces, finish, kick, drift, cown, sums, pa, pc, ph, bounds, fb,
+                pfb, dh, diag, xref, prm, iprm, zf, vf, vfh, dtinc, edges)
     if forces:
         acc[c, A_QPPT] = qpp
-        acc[c, A_FLOOR] = pw
-        acc[c, A_QPFT] = qpf
-        acc[c, A_FFLOOR] = ffl
-        acc[c, A_FLID] = fld
+        acc[c, A_FLOOR] = sums[S_PW]
+        acc[c, A_QPFT] = sums[S_QPF]
+        acc[c, A_FFLOOR] = sums[S_FFL]
+        acc[c, A_FLID] = sums[S_FLD]
     if finish or drift:
-        dmax[slot] = dm
+        dmax[slot] = sums[S_DM]
     if finish:
-        bad[slot] = bd
-        acc2[slot, 0] = eppn
-        acc2[slot, 1] = eppt
-        acc2[slot, 2] = epfn
-        acc2[slot, 3] = epft
+        bad[slot] = np.int64(sums[S_BD])
+        acc2[slot, 0] = sums[S_EPPN]
+        acc2[slot, 1] = sums[S_EPPT]
+        acc2[slot, 2] = sums[S_EPFN]
+        acc2[slot, 3] = sums[S_EPFT]
 
 
 @njit
