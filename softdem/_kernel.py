@@ -127,13 +127,16 @@ BLK = 128
 # the field stride, padded: fields 1 KiB apart fall in the same few L1 sets and alias in the
 # 4 KiB store-forwarding check
 BST = BLK + 8
-# inputs, written by the entry loop
+NBF = 43            # fields
+# the fields' offsets in the block, unsigned (with a signed index numba emits the
+# negative-index wraparound for every access the entry loop makes)
 (B_DX, B_DY, B_DZ, B_RS, B_VX, B_VY, B_VZ, B_SX, B_SY, B_SZ, B_H0, B_H1, B_H2, B_SP, B_STK,
- B_SRR, B_SMM) = range(17)
-# outputs of the law
-(B_AL, B_NX, B_NY, B_NZ, B_UX, B_UY, B_UZ, B_FX, B_FY, B_FZ, B_FD, B_BX, B_BY, B_BZ, B_CX,
- B_CY, B_CZ, B_EX, B_EY, B_EZ, B_G0, B_G1, B_G2, B_ST, B_QT, B_FL) = range(17, 43)
-NBF = 43
+ B_SRR, B_SMM,                                   # inputs, from the entry loop
+ B_AL, B_NX, B_NY, B_NZ, B_UX, B_UY, B_UZ, B_FX, B_FY, B_FZ, B_FD, B_BX, B_BY, B_BZ, B_CX,
+ B_CY, B_CZ, B_EX, B_EY, B_EZ, B_G0, B_G1, B_G2, B_ST, B_QT, B_FL,  # outputs of the law
+ ) = (np.uint64(q * BST) for q in range(NBF))
+# the contacts' indices (bi): entry k, particles a and b
+I_A, I_B = np.uint64(BST), np.uint64(2 * BST)
 # the row sums of _close_rows (sums)
 (S_PW, S_QPF, S_FFL, S_FLD, S_EPPN, S_EPPT, S_EPFN, S_EPFT, S_DM, S_BD) = range(10)
 NSUM = 10
@@ -147,61 +150,61 @@ def _law_block(blk, n, rot, e2, g8, cn, ct, mu, clamp, dtinc, gdt):
     computed, the same bits)."""
     for jj in range(n):
         j = np.uint64(jj)
-        dx = blk[B_DX * BST + j]
-        dy = blk[B_DY * BST + j]
-        dz = blk[B_DZ * BST + j]
+        dx = blk[B_DX + j]
+        dy = blk[B_DY + j]
+        dz = blk[B_DZ + j]
         d2 = dx * dx + dy * dy + dz * dz
         d = math.sqrt(d2)
         inv = 1.0 / d
         nx = dx * inv
         ny = dy * inv
         nz = dz * inv
-        alpha = blk[B_RS * BST + j] - d
+        alpha = blk[B_RS + j] - d
         # relative velocity of the contact point (half-step velocities):
         # v_i - v_j - (R_i w_i + R_j w_j) x n
-        vhx = blk[B_VX * BST + j]
-        vhy = blk[B_VY * BST + j]
-        vhz = blk[B_VZ * BST + j]
+        vhx = blk[B_VX + j]
+        vhy = blk[B_VY + j]
+        vhz = blk[B_VZ + j]
         if rot:
-            sx = blk[B_SX * BST + j]
-            sy = blk[B_SY * BST + j]
-            sz = blk[B_SZ * BST + j]
+            sx = blk[B_SX + j]
+            sy = blk[B_SY + j]
+            sz = blk[B_SZ + j]
             vhx -= sy * nz - sz * ny
             vhy -= sz * nx - sx * nz
             vhz -= sx * ny - sy * nx
         (fn, ftx, fty, ftz, h0, h1, h2, st, fel, p_n, p_t, q_t, bx, by, bz, stk) = hertz_mindlin(
             alpha, nx, ny, nz, vhx, vhy, vhz, vhx, vhy, vhz,
-            blk[B_H0 * BST + j], blk[B_H1 * BST + j], blk[B_H2 * BST + j], blk[B_SP * BST + j],
-            blk[B_SRR * BST + j], blk[B_SMM * BST + j], e2, g8, cn, ct, mu, clamp, dtinc,
-            blk[B_STK * BST + j], gdt)
-        blk[B_AL * BST + j] = alpha
-        blk[B_NX * BST + j] = nx
-        blk[B_NY * BST + j] = ny
-        blk[B_NZ * BST + j] = nz
-        blk[B_UX * BST + j] = vhx
-        blk[B_UY * BST + j] = vhy
-        blk[B_UZ * BST + j] = vhz
-        blk[B_FX * BST + j] = fn * nx + ftx
-        blk[B_FY * BST + j] = fn * ny + fty
-        blk[B_FZ * BST + j] = fn * nz + ftz
-        blk[B_FD * BST + j] = fn - fel
-        blk[B_BX * BST + j] = bx
-        blk[B_BY * BST + j] = by
-        blk[B_BZ * BST + j] = bz
+            blk[B_H0 + j], blk[B_H1 + j], blk[B_H2 + j], blk[B_SP + j],
+            blk[B_SRR + j], blk[B_SMM + j], e2, g8, cn, ct, mu, clamp, dtinc,
+            blk[B_STK + j], gdt)
+        blk[B_AL + j] = alpha
+        blk[B_NX + j] = nx
+        blk[B_NY + j] = ny
+        blk[B_NZ + j] = nz
+        blk[B_UX + j] = vhx
+        blk[B_UY + j] = vhy
+        blk[B_UZ + j] = vhz
+        blk[B_FX + j] = fn * nx + ftx
+        blk[B_FY + j] = fn * ny + fty
+        blk[B_FZ + j] = fn * nz + ftz
+        blk[B_FD + j] = fn - fel
+        blk[B_BX + j] = bx
+        blk[B_BY + j] = by
+        blk[B_BZ + j] = bz
         cx, cy, cz = _n_cross(nx, ny, nz, ftx, fty, ftz)
-        blk[B_CX * BST + j] = cx
-        blk[B_CY * BST + j] = cy
-        blk[B_CZ * BST + j] = cz
+        blk[B_CX + j] = cx
+        blk[B_CY + j] = cy
+        blk[B_CZ + j] = cz
         ex, ey, ez = _n_cross(nx, ny, nz, bx, by, bz)
-        blk[B_EX * BST + j] = ex
-        blk[B_EY * BST + j] = ey
-        blk[B_EZ * BST + j] = ez
-        blk[B_G0 * BST + j] = h0
-        blk[B_G1 * BST + j] = h1
-        blk[B_G2 * BST + j] = h2
-        blk[B_ST * BST + j] = st
-        blk[B_QT * BST + j] = q_t
-        blk[B_FL * BST + j] = stk
+        blk[B_EX + j] = ex
+        blk[B_EY + j] = ey
+        blk[B_EZ + j] = ez
+        blk[B_G0 + j] = h0
+        blk[B_G1 + j] = h1
+        blk[B_G2 + j] = h2
+        blk[B_ST + j] = st
+        blk[B_QT + j] = q_t
+        blk[B_FL + j] = stk
 
 
 @njit
@@ -213,40 +216,40 @@ def _scatter_block(blk, bi, n, c, fbc, hist, pa, pc, rot, diag, ob, nbin, edges,
     for jj in range(n):
         j = np.uint64(jj)
         k = np.uint64(bi[j])
-        a = np.uint64(bi[BST + j])
-        b = np.uint64(bi[2 * BST + j])
+        a = np.uint64(bi[I_A + j])
+        b = np.uint64(bi[I_B + j])
         ra = pc[a, R_]
         rb = pc[b, R_]
-        alpha = blk[B_AL * BST + j]
+        alpha = blk[B_AL + j]
         if alpha > ob * min(ra, rb):
             if diag[c, 0] == 0.0 or alpha / min(ra, rb) > diag[c, 3]:
                 diag[c, 0] = 1.0
                 diag[c, 1] = a
                 diag[c, 2] = b
                 diag[c, 3] = alpha / min(ra, rb)
-        nx = blk[B_NX * BST + j]
-        ny = blk[B_NY * BST + j]
-        nz = blk[B_NZ * BST + j]
-        fx = blk[B_FX * BST + j]
-        fy = blk[B_FY * BST + j]
-        fz = blk[B_FZ * BST + j]
+        nx = blk[B_NX + j]
+        ny = blk[B_NY + j]
+        nz = blk[B_NZ + j]
+        fx = blk[B_FX + j]
+        fy = blk[B_FY + j]
+        fz = blk[B_FZ + j]
         fbc[a, 0] += fx
         fbc[a, 1] += fy
         fbc[a, 2] += fz
         fbc[b, 0] -= fx
         fbc[b, 1] -= fy
         fbc[b, 2] -= fz
-        fd = blk[B_FD * BST + j]
+        fd = blk[B_FD + j]
         fbc[a, 6] += fd * nx
         fbc[a, 7] += fd * ny
         fbc[a, 8] += fd * nz
         fbc[b, 6] -= fd * nx
         fbc[b, 7] -= fd * ny
         fbc[b, 8] -= fd * nz
-        bx = blk[B_BX * BST + j]
-        by = blk[B_BY * BST + j]
-        bz = blk[B_BZ * BST + j]
-        q_t = blk[B_QT * BST + j]
+        bx = blk[B_BX + j]
+        by = blk[B_BY + j]
+        bz = blk[B_BZ + j]
+        q_t = blk[B_QT + j]
         if rot:
             fbc[a, 9] += bx
             fbc[a, 10] += by
@@ -255,15 +258,15 @@ def _scatter_block(blk, bi, n, c, fbc, hist, pa, pc, rot, diag, ob, nbin, edges,
             fbc[b, 10] -= by
             fbc[b, 11] -= bz
             # the torques of the booked force and of the tangential force
-            _torque_pair(fbc, a, b, 12, ra, rb, blk[B_EX * BST + j], blk[B_EY * BST + j],
-                         blk[B_EZ * BST + j])
-            hist[k, 0] = blk[B_G0 * BST + j]
-            hist[k, 1] = blk[B_G1 * BST + j]
-            hist[k, 2] = blk[B_G2 * BST + j]
-            hist[k, 3] = blk[B_ST * BST + j]
-            hist[k, 4] = blk[B_FL * BST + j]
-            _torque_pair(fbc, a, b, 3, ra, rb, blk[B_CX * BST + j], blk[B_CY * BST + j],
-                         blk[B_CZ * BST + j])
+            _torque_pair(fbc, a, b, 12, ra, rb, blk[B_EX + j], blk[B_EY + j],
+                         blk[B_EZ + j])
+            hist[k, 0] = blk[B_G0 + j]
+            hist[k, 1] = blk[B_G1 + j]
+            hist[k, 2] = blk[B_G2 + j]
+            hist[k, 3] = blk[B_ST + j]
+            hist[k, 4] = blk[B_FL + j]
+            _torque_pair(fbc, a, b, 3, ra, rb, blk[B_CX + j], blk[B_CY + j],
+                         blk[B_CZ + j])
             qpp += q_t
         if nbin > 0:
             ib = _bin(edges, pa[a, 2] - (ra - 0.5 * alpha) * nz)
@@ -271,9 +274,9 @@ def _scatter_block(blk, bi, n, c, fbc, hist, pa, pc, rot, diag, ob, nbin, edges,
                 # the work of the dissipative forces at v_{k+1} ~ v_h + (dt/2) a_k
                 # (what the ledger books exactly per particle), plus the spring terms
                 hh = 0.5 * dtinc
-                ux = blk[B_UX * BST + j] + hh * (pa[a, F] * pc[a, IM_] - pa[b, F] * pc[b, IM_])
-                uy = blk[B_UY * BST + j] + hh * (pa[a, F + 1] * pc[a, IM_] - pa[b, F + 1] * pc[b, IM_])
-                uz = blk[B_UZ * BST + j] + hh * (pa[a, F + 2] * pc[a, IM_] - pa[b, F + 2] * pc[b, IM_])
+                ux = blk[B_UX + j] + hh * (pa[a, F] * pc[a, IM_] - pa[b, F] * pc[b, IM_])
+                uy = blk[B_UY + j] + hh * (pa[a, F + 1] * pc[a, IM_] - pa[b, F + 1] * pc[b, IM_])
+                uz = blk[B_UZ + j] + hh * (pa[a, F + 2] * pc[a, IM_] - pa[b, F + 2] * pc[b, IM_])
                 if rot:
                     sx = hh * (ra * pa[a, T] * pc[a, II_] + rb * pa[b, T] * pc[b, II_])
                     sy = hh * (ra * pa[a, T + 1] * pc[a, II_] + rb * pa[b, T + 1] * pc[b, II_])
@@ -616,27 +619,27 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                     continue
                 # a live contact: its inputs into the block
                 j = np.uint64(nb)
-                blk[B_DX * BST + j] = dx
-                blk[B_DY * BST + j] = dy
-                blk[B_DZ * BST + j] = dz
-                blk[B_RS * BST + j] = rs
-                blk[B_VX * BST + j] = pa[a, V] - pa[b, V]
-                blk[B_VY * BST + j] = pa[a, V + 1] - pa[b, V + 1]
-                blk[B_VZ * BST + j] = pa[a, V + 2] - pa[b, V + 2]
+                blk[B_DX + j] = dx
+                blk[B_DY + j] = dy
+                blk[B_DZ + j] = dz
+                blk[B_RS + j] = rs
+                blk[B_VX + j] = pa[a, V] - pa[b, V]
+                blk[B_VY + j] = pa[a, V + 1] - pa[b, V + 1]
+                blk[B_VZ + j] = pa[a, V + 2] - pa[b, V + 2]
                 if rot:
-                    blk[B_SX * BST + j] = ra * pa[a, W] + rb * pa[b, W]
-                    blk[B_SY * BST + j] = ra * pa[a, W + 1] + rb * pa[b, W + 1]
-                    blk[B_SZ * BST + j] = ra * pa[a, W + 2] + rb * pa[b, W + 2]
-                blk[B_H0 * BST + j] = hist[k, 0]
-                blk[B_H1 * BST + j] = hist[k, 1]
-                blk[B_H2 * BST + j] = hist[k, 2]
-                blk[B_SP * BST + j] = hist[k, 3]
-                blk[B_STK * BST + j] = hist[k, 4]
-                blk[B_SRR * BST + j] = esrr[k]
-                blk[B_SMM * BST + j] = esmm[k]
+                    blk[B_SX + j] = ra * pa[a, W] + rb * pa[b, W]
+                    blk[B_SY + j] = ra * pa[a, W + 1] + rb * pa[b, W + 1]
+                    blk[B_SZ + j] = ra * pa[a, W + 2] + rb * pa[b, W + 2]
+                blk[B_H0 + j] = hist[k, 0]
+                blk[B_H1 + j] = hist[k, 1]
+                blk[B_H2 + j] = hist[k, 2]
+                blk[B_SP + j] = hist[k, 3]
+                blk[B_STK + j] = hist[k, 4]
+                blk[B_SRR + j] = esrr[k]
+                blk[B_SMM + j] = esmm[k]
                 bi[j] = k
-                bi[BST + j] = a
-                bi[2 * BST + j] = b
+                bi[I_A + j] = a
+                bi[I_B + j] = b
                 nb += 1
                 if nb == BLK:
                     _law_block(blk, nb, rot, e2, g8, cn, ct, mu, clamp, dtinc, gdt)
