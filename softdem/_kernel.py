@@ -321,7 +321,9 @@ def _close_rows(c, r0, r1, forces, finish, kick, drift, cown, sums, pa, pc, ph, 
     epft = sums[S_EPFT]
     dm = sums[S_DM]
     bd = np.int64(sums[S_BD])
-    for a in range(r0, r1):
+    # unsigned rows: numba emits no negative-index wraparound for them (paired 1.05x; unsigned
+    # chunk indices u as well: 0.965x)
+    for a in range(np.uint64(r0), np.uint64(r1)):
         if forces and has_walls:
             ra = pc[a, R_]
             za = pa[a, 2]
@@ -422,7 +424,7 @@ def _close_rows(c, r0, r1, forces, finish, kick, drift, cown, sums, pa, pc, ph, 
             mine = True
         fin = finish and mine
         if fin:
-            while cown + 1 < nch and bounds[cown + 1] <= a:
+            while cown + 1 < nch and bounds[cown + 1] <= np.int64(a):
                 cown += 1
             # the buffers holding a's force: chunks 0..cown, or (finished in the force pass)
             # its own chunk's alone; the others' rows of a are zero, so skipping them changes
@@ -441,7 +443,7 @@ def _close_rows(c, r0, r1, forces, finish, kick, drift, cown, sums, pa, pc, ph, 
                     pa[a, V + q] += h
                 v = pa[a, V + q]
                 if not (abs(v) < np.inf):
-                    bd = a
+                    bd = np.int64(a)
                 sd = fb[u0, a, 6 + q]
                 for u in range(u0 + 1, cown + 1):
                     sd += fb[u, a, 6 + q]
@@ -466,7 +468,7 @@ def _close_rows(c, r0, r1, forces, finish, kick, drift, cown, sums, pa, pc, ph, 
                         pa[a, W + q] += hdt * s * ii
                     w = pa[a, W + q]
                     if not (abs(w) < np.inf):
-                        bd = a
+                        bd = np.int64(a)
                     sb = fb[u0, a, 9 + q]
                     st = fb[u0, a, 12 + q]
                     for u in range(u0 + 1, cown + 1):
