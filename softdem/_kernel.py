@@ -29,6 +29,12 @@ added as they occur.  What remains in the residual is the integrator's error on 
 energy, O(dt^2) (and a small first-order term of the tangent-plane geometry of long,
 spinning pair contacts: ``contact``, "Energy").
 
+Blocks: the force pass tests a row's list entries one by one and gathers the live contacts'
+inputs into a block; a full block's contact law runs as one vector loop (``_law_block``) and its
+forces are added in entry order (``_scatter_block``), and the rows whose contacts are all added
+are then finished and drifted (``_close_rows``).  The order of every floating-point operation
+on a particle is that of one contact at a time, so the trajectory does not depend on the block.
+
 Parallelism: the force loop runs over ``chunks`` (contiguous row ranges with equal
 estimated work: entries plus contacts weighted by their cost, and chunk 0's share of the
 finishing, ``neighbours.rebuild``), each writing its own force buffer and ledger partials,

@@ -19,6 +19,31 @@ prints the ratio of each round and their median, because these machines (2 cores
 with other jobs) drift in speed by 1.5x over minutes: only figures taken seconds apart compare.  Reference on this machine: LIGGGHTS
 4.1e6 particle-steps/s at dt = 1e-5; targets 1.5x on one thread, 2.5x on two.
 
+Seventh session (2026-12-12).  The contact law now runs on blocks of up to 128 live
+contacts (``softdem._kernel``: the entry loop gathers a live contact's inputs into the block's
+fields, the law runs as one loop that LLVM vectorizes, the forces are added in entry order and
+the rows whose contacts are all in are then finished and drifted); the trajectory is bit for
+bit that of one contact at a time (checked at one and two threads from the steady state).
+Timed alone on steady-state contacts: the law 43 ns a contact one at a time, 17 ns in the
+vector loop.  Paired in one process from the steady state against the one-at-a-time kernel
+(40 alternated rounds of 0.004 s, one thread): blocks of 64 1.05x, of 128 with the fields'
+stride padded by 8 (fields 1 KiB apart shared L1 sets and aliased in the 4 KiB
+store-forwarding check) 1.065-1.10x; the block's field offsets unsigned, because numba put its
+negative-index wraparound on each of the entry loop's stores into the block: 1.18x; the
+finished rows unsigned too: a further 1.05x.  Not kept: blocks of 32 (1.04x against 64), 256
+(no better than 128) and 512 (0.91x); every entry written to the block and the live ones kept
+by a count, without the contact test's jump (0.93x); the positions and radii in a compact
+array of 32-byte rows for the entry loop (slower, 262 against 246 us a pass); unsigned chunk
+indices in the finish (0.965x); ed_bed's pair scan with unsigned neighbour indices (1.005x:
+LLVM already drops the wraparound under the loop's j >= 0).  Side by side
+(``--vs-liggghts --quick --repeat 6``, spans of 0.1 s, LIGGGHTS 2.9-3.1e6): one thread 1.57x
+(median; 1.55-1.58), two threads 2.85x (2.33-2.90); spans of 0.6 s (``--repeat 3 --duration
+0.6 --dts 1e-5``, LIGGGHTS 2.94-3.03e6, its deck's own span): one thread 1.56x (1.53-1.56),
+two threads 2.12x (1.87-2.16); the two-thread case of that run, best of 3 windows of 0.6 s from
+the steady state: 7.49e6 (2.5x the LIGGGHTS of the same hour, 1.8x the 4.1e6 reference).
+Contact weights 1.5-3.5 for the chunking, two threads: within the noise (the barrier waits
+were 18-21% for every weight on the loaded host of that hour); 4.5 kept.
+
 Sixth session (2026-12-12).  The regime: the work per step follows the live contacts, and
 they grow from about 850 (the settled bed as the floor first throws it) to 1700-2400 within
 0.1 s of vibration (the bed lands and compresses); one thread ran 7.5e6 particle-steps/s at
