@@ -68,19 +68,20 @@ def _cell_of(x, y, z, box, ncell, periodic):
 
 
 @njit_inline
-def _min_image(dx, dy, dz, periodic, hx, hy, hz, lx, ly, lz):
-    """Minimum image of a separation on the periodic axes (h = half the box length)."""
-    if periodic[0]:
+def _min_image(dx, dy, dz, px, py, pz, hx, hy, hz, lx, ly, lz):
+    """Minimum image of a separation on the periodic axes px, py, pz (h = half the box
+    length)."""
+    if px:
         if dx > hx:
             dx -= lx
         elif dx < -hx:
             dx += lx
-    if periodic[1]:
+    if py:
         if dy > hy:
             dy -= ly
         elif dy < -hy:
             dy += ly
-    if periodic[2]:
+    if pz:
         if dz > hz:
             dz -= lz
         elif dz < -hz:
@@ -146,6 +147,15 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
         fill[c] += 1
     for p in range(n):
         inv[perm[p]] = p
+    # the positions and radii in cell order (tmp's first columns, until step 5): the
+    # candidate loop below reads them in sequence, not through perm (rebuild 1.5x faster)
+    for p in range(n):
+        i = perm[p]
+        tmp[p, 0] = pa[i, 0]
+        tmp[p, 1] = pa[i, 1]
+        tmp[p, 2] = pa[i, 2]
+        tmp[p, 3] = pc[i, R_]
+    px, py, pz = periodic[0], periodic[1], periodic[2]
     # 3. half list in the new order
     rmax = 0.0
     for i in range(n):
@@ -155,46 +165,53 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
     ax = np.empty(3, np.int64)
     ay = np.empty(3, np.int64)
     az = np.empty(3, np.int64)
+    near = np.empty(27, np.int64)
     hx, hy, hz = 0.5 * lx, 0.5 * ly, 0.5 * lz
-    for a in range(n):
-        n_start[a] = cnt
-        ia = perm[a]
-        c = cell[ia]
+    # cell by cell (the particles are in cell order): a cell's neighbour cells are listed
+    # once for all its particles (per particle, the listing was most of the rebuild's time)
+    for c in range(nc):
+        if cstart[c] == cstart[c + 1]:
+            continue
         cx = c % nx
         cy = (c // nx) % ny
         cz = c // (nx * ny)
-        kx = _axis_neighbours(cx, nx, periodic[0], ax)
-        ky = _axis_neighbours(cy, ny, periodic[1], ay)
-        kz = _axis_neighbours(cz, nz, periodic[2], az)
-        xa, ya, za, ra = pa[ia, 0], pa[ia, 1], pa[ia, 2], pc[ia, R_]
+        kx = _axis_neighbours(cx, nx, px, ax)
+        ky = _axis_neighbours(cy, ny, py, ay)
+        kz = _axis_neighbours(cz, nz, pz, az)
+        m = 0
         for uz in range(kz):
             for uy in range(ky):
                 for ux in range(kx):
-                    cc = (az[uz] * ny + ay[uy]) * nx + ax[ux]
-                    # the particles are in cell order: only those after a (the half
-                    # list's b > a) are looked at
-                    for p in range(max(cstart[cc], a + 1), cstart[cc + 1]):
-                        ib = perm[p]
-                        dx = xa - pa[ib, 0]
-                        dy = ya - pa[ib, 1]
-                        dz = za - pa[ib, 2]
-                        dx, dy, dz = _min_image(dx, dy, dz, periodic, hx, hy, hz, lx, ly, lz)
-                        rc = ra + pc[ib, R_] + skin
-                        # written whether or not it is a neighbour, kept only if it is (the
-                        # count advances): no jump on a test that goes either way
-                        if cnt < cap:
-                            n_nbr[cnt] = p
-                        cnt += np.int64(dx * dx + dy * dy + dz * dz < rc * rc)
-        # rows are kept sorted by b for the history search and for determinism
-        lo = n_start[a]
-        hi = min(cnt, cap)
-        for u in range(lo + 1, hi):
-            key = n_nbr[u]
-            v = u - 1
-            while v >= lo and n_nbr[v] > key:
-                n_nbr[v + 1] = n_nbr[v]
-                v -= 1
-            n_nbr[v + 1] = key
+                    near[m] = (az[uz] * ny + ay[uy]) * nx + ax[ux]
+                    m += 1
+        for a in range(cstart[c], cstart[c + 1]):
+            n_start[a] = cnt
+            xa, ya, za, ra = tmp[a, 0], tmp[a, 1], tmp[a, 2], tmp[a, 3]
+            for u in range(m):
+                cc = near[u]
+                # only the particles after a (the half list's b > a) are looked at;
+                # unsigned, so that numba emits no negative-index wraparound
+                for p in range(np.uint64(max(cstart[cc], a + 1)), np.uint64(cstart[cc + 1])):
+                    dx = xa - tmp[p, 0]
+                    dy = ya - tmp[p, 1]
+                    dz = za - tmp[p, 2]
+                    dx, dy, dz = _min_image(dx, dy, dz, px, py, pz, hx, hy, hz, lx, ly, lz)
+                    rc = ra + tmp[p, 3] + skin
+                    # written whether or not it is a neighbour, kept only if it is (the
+                    # count advances): no jump on a test that goes either way
+                    if cnt < cap:
+                        n_nbr[np.uint64(cnt)] = p
+                    cnt += np.int64(dx * dx + dy * dy + dz * dz < rc * rc)
+            # rows are kept sorted by b for the history search and for determinism
+            lo = n_start[a]
+            hi = min(cnt, cap)
+            for u in range(lo + 1, hi):
+                key = n_nbr[u]
+                v = u - 1
+                while v >= lo and n_nbr[v] > key:
+                    n_nbr[v + 1] = n_nbr[v]
+                    v -= 1
+                n_nbr[v + 1] = key
     n_start[n] = cnt
     if cnt > cap:
         return cnt
@@ -276,7 +293,7 @@ def rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, skin,
             dx = pa[a, 0] - pa[b, 0]
             dy = pa[a, 1] - pa[b, 1]
             dz = pa[a, 2] - pa[b, 2]
-            dx, dy, dz = _min_image(dx, dy, dz, periodic, hx, hy, hz, lx, ly, lz)
+            dx, dy, dz = _min_image(dx, dy, dz, px, py, pz, hx, hy, hz, lx, ly, lz)
             rs = ra + pc[b, R_]
             if dx * dx + dy * dy + dz * dz < rs * rs:
                 w += CONTACT_COST
