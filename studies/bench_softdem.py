@@ -39,8 +39,10 @@ LLVM already drops the wraparound under the loop's j >= 0).  Side by side
 (``--vs-liggghts --quick --repeat 6``, spans of 0.1 s, LIGGGHTS 2.9-3.1e6): one thread 1.57x
 (median; 1.55-1.58), two threads 2.85x (2.33-2.90); spans of 0.6 s (``--repeat 3 --duration
 0.6 --dts 1e-5``, LIGGGHTS 2.94-3.03e6, its deck's own span): one thread 1.56x (1.53-1.56),
-two threads 2.12x (1.87-2.16); the two-thread case of that run, best of 3 windows of 0.6 s from
-the steady state: 7.49e6 (2.5x the LIGGGHTS of the same hour, 1.8x the 4.1e6 reference).
+two threads 2.12x (1.87-2.16) on a loaded host; the two-thread case of that run, best of 3
+windows of 0.6 s from the steady state: 7.49e6.  Later, on a calm host: two threads 2.69x
+(2.64-2.87, LIGGGHTS 3.31-3.46e6; the steady-state case 9.51e6); then both again, one thread
+1.58x (1.46-1.62), two threads 1.23x (1.18-2.47: the host took the second core).
 Contact weights 1.5-3.5 for the chunking, two threads: within the noise (the barrier waits
 were 18-21% for every weight on the loaded host of that hour); 4.5 kept.
 
