@@ -134,3 +134,62 @@ def test_oblique_sliding_impact_on_floor(e):
     if e >= 0.9:
         # the rigid-body Coulomb result itself within 1% (the issue's statement)
         assert vt - s.v[0, 0] == pytest.approx(mu * (1 + e) * vn, rel=1e-2)
+
+
+# ------------------------------------------------------------ the vectorized block of contacts
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+from softdem import _kernel as K  # noqa: E402
+
+
+@settings(max_examples=15, deadline=None, derandomize=True,
+          suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2 ** 20), n=st.integers(1, K.BLK), rot=st.booleans(),
+       mu=st.sampled_from([0.0, 0.3, 0.9]), clamp=st.booleans())
+def test_block_law_equals_one_contact_at_a_time(seed, n, rot, mu, clamp):
+    """The block's vector loop (``_kernel._law_block``) gives every contact bit for bit what
+    ``contact.hertz_mindlin`` gives it alone.  Exact equality, not a tolerance: the loop uses
+    the same IEEE operations in the same order (fastmath off), so any difference means the
+    compiler reordered the arithmetic, and the trajectory would then depend on the block."""
+    rng = np.random.default_rng(seed)
+    blk = np.full(K.NBF * K.BST, np.nan)
+    R = rng.uniform(0.002, 0.01, (n, 2))
+    d = (R[:, 0] + R[:, 1]) * (1.0 - rng.uniform(1e-6, 0.05, n))      # overlapping
+    nrm = rng.normal(size=(n, 3))
+    nrm /= np.linalg.norm(nrm, axis=1)[:, None]
+    sep = nrm * d[:, None]
+    fields = {K.B_DX: sep[:, 0], K.B_DY: sep[:, 1], K.B_DZ: sep[:, 2], K.B_RS: R.sum(1),
+              K.B_VX: rng.normal(0, 0.5, n), K.B_VY: rng.normal(0, 0.5, n),
+              K.B_VZ: rng.normal(0, 0.5, n), K.B_SX: rng.normal(0, 0.5, n),
+              K.B_SY: rng.normal(0, 0.5, n), K.B_SZ: rng.normal(0, 0.5, n),
+              K.B_H0: rng.normal(0, 1e-5, n), K.B_H1: rng.normal(0, 1e-5, n),
+              K.B_H2: rng.normal(0, 1e-5, n), K.B_SP: rng.uniform(0, 1e5, n) * (rng.random(n) < 0.8),
+              K.B_STK: (rng.random(n) < 0.5).astype(float),
+              K.B_SRR: np.sqrt(R[:, 0] * R[:, 1] / R.sum(1)), K.B_SMM: rng.uniform(1e-3, 3e-2, n)}
+    for off, val in fields.items():
+        blk[int(off):int(off) + n] = val
+    e2, g8, cn, ct, dt = 2.0 * 1.07e8, 8.0 * 0.4e8, 0.74, 0.74, 1e-5
+    K._law_block(blk, n, rot, e2, g8, cn, ct, mu, clamp, dt, dt)
+    out = lambda off: blk[int(off):int(off) + n]
+    for j in range(n):
+        f = {q: fields[q][j] for q in fields}
+        dx, dy, dz = f[K.B_DX], f[K.B_DY], f[K.B_DZ]
+        dd = math.sqrt(dx * dx + dy * dy + dz * dz)
+        inv = 1.0 / dd
+        nx, ny, nz = dx * inv, dy * inv, dz * inv
+        vx, vy, vz = f[K.B_VX], f[K.B_VY], f[K.B_VZ]
+        if rot:
+            sx, sy, sz = f[K.B_SX], f[K.B_SY], f[K.B_SZ]
+            vx -= sy * nz - sz * ny
+            vy -= sz * nx - sx * nz
+            vz -= sx * ny - sy * nx
+        r = contact.hertz_mindlin(f[K.B_RS] - dd, nx, ny, nz, vx, vy, vz, vx, vy, vz,
+                                  f[K.B_H0], f[K.B_H1], f[K.B_H2], f[K.B_SP], f[K.B_SRR],
+                                  f[K.B_SMM], e2, g8, cn, ct, mu, clamp, dt, f[K.B_STK], dt)
+        fn, ftx, fty, ftz, h0, h1, h2, stf, fel, _, _, q_t, bx, by, bz, stk = r
+        want = {K.B_AL: f[K.B_RS] - dd, K.B_FX: fn * nx + ftx, K.B_FY: fn * ny + fty,
+                K.B_FZ: fn * nz + ftz, K.B_FD: fn - fel, K.B_BX: bx, K.B_BY: by, K.B_BZ: bz,
+                K.B_G0: h0, K.B_G1: h1, K.B_G2: h2, K.B_ST: stf, K.B_QT: q_t, K.B_FL: stk,
+                K.B_CX: ny * ftz - nz * fty, K.B_EX: ny * bz - nz * by}
+        for off, w in want.items():
+            assert out(off)[j] == w, (j, int(off) // K.BST, out(off)[j], w)
