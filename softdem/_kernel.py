@@ -126,9 +126,9 @@ def _bin(edges, z):
 # same.  In the vibrated steady state of the paper bed the law cost 43 ns a contact one at a
 # time (five square roots and four divisions in sequence, and the slide test's jump) and 17 ns
 # in the vector loop; a step, paired in one process against the one-at-a-time kernel, 1.05x
-# with blocks of 64, 1.065-1.10x with 128 and the padded stride; 256 no better, 512 0.91x.
-# Writing every entry to the block and keeping the live ones by a count (no jump on the
-# contact test) was slower (1.03x against 1.065x).
+# with blocks of 64, 1.065-1.10x with 128 and the padded stride; 256 no better, 512 0.91x;
+# with the unsigned offsets below 1.18x.  Writing every entry to the block and keeping the
+# live ones by a count (no jump on the contact test) was slower (0.93x).
 BLK = 128
 # the field stride, padded: fields 1 KiB apart fall in the same few L1 sets and alias in the
 # 4 KiB store-forwarding check
