@@ -67,7 +67,7 @@ import numpy as np
 from ._barrier import NBAR, SPUN, rendezvous, wait
 from ._jit import njit, njit_inline, njit_parallel, prange
 from .contact import hertz_mindlin
-from .neighbours import rebuild, X, V, W, F, T, R_, M_, IM_, II_, OWN_
+from .neighbours import _min_image, rebuild, X, V, W, F, T, R_, M_, IM_, II_, OWN_
 
 OK, OVERLAP, NONFINITE, OVERFLOW, STALL = 0, 1, 2, 3, 4
 # par: how the chunks run
@@ -590,21 +590,7 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
                 dx = xa - pa[b, 0]
                 dy = ya - pa[b, 1]
                 dz = za - pa[b, 2]
-                if px:
-                    if dx > hx:
-                        dx -= lx
-                    elif dx < -hx:
-                        dx += lx
-                if py:
-                    if dy > hy:
-                        dy -= ly
-                    elif dy < -hy:
-                        dy += ly
-                if pz:
-                    if dz > hz:
-                        dz -= lz
-                    elif dz < -hz:
-                        dz += lz
+                dx, dy, dz = _min_image(dx, dy, dz, px, py, pz, hx, hy, hz, lx, ly, lz)
                 rb = pc[b, R_]
                 rs = ra + rb
                 d2 = dx * dx + dy * dy + dz * dz
