@@ -1,4 +1,4 @@
-"""``python -m studies bench ed_bed [--quick]``: speed of the event-driven engine.
+"""``python -m studies bench ed_bed [--quick] [--vs-liggghts]``: speed of the event-driven engine.
 
 1. Elastic hard spheres in a periodic cube, N = 1000 and 10000, packing 0.1 and 0.4: sphere-
    sphere collisions per CPU second (cell crossings and other events not counted, as DynamO
@@ -9,6 +9,10 @@
    1 ms (each sample synchronised and histogrammed by height, as an observer would); wall seconds
    per simulated second; target 6 s of statistics after 1 s of transient in under 2 minutes.
 3. Peak resident memory of the process.
+
+``--vs-liggghts`` also times the LIGGGHTS deck of the softdem bench before and after each
+elastic case and prints DynamO's figures scaled by the host's speed now (``_HostClock``: the
+host here drifts by 2x between days, and DynamO cannot be run on it).
 
 Figures on a shared machine are noisy: each elastic case is timed ``--repeat`` times and the
 best is kept. With the load of other jobs on the 2 cores here, the same build measures +-30% from
@@ -129,6 +133,27 @@ and runs of 2e5 and 1e6 collisions alternated in one process 3.9-5.1e5 (the host
 the run's length); the paper bed 7 s in 31.6 s wall.  The riding test skipped without a
 floor, paired again (32 rounds, N = 10000, 0.4): 0.977x.
 
+Eighth session (no engine change kept; paired against the build of the time, 8-10 rounds of
+1.5e4 collisions, unless said):
+
+- The host ran at 2.1x its speed of the day the peers were measured: LIGGGHTS read 8.7e6
+  particle-steps/s against its 4.1e6 reference; the same build as in the seventh session ran
+  at 8.3-9.3e5 collisions per CPU second on N = 10000 at 0.4, against 3.5e5 then. Hence
+  ``--vs-liggghts`` (``_HostClock``), which scales DynamO's figures by LIGGGHTS's speed,
+  measured before and after each case.
+- Per-cell slots again, now with a capacity per z layer, the layer grown when a crossing finds
+  its cell full, a branch-free gather into a buffer of 64-bit candidates and unsigned indices
+  (the same trajectories, bit for bit, on eight scenes). The scan alone beat the lists (in the
+  pairs' order of the event loop, 317 against 457 ns a scan, N = 10000, 0.4); the event loop did
+  not: 0.94-0.985x at 0.4 and 0.87-0.92x at 0.1.
+- On top of the slots: the runner-up from each scan promoted when the candidate goes stale
+  (half of the stale events, 0.16 of 0.35 per collision, then need no scan): 0.95-0.97x, kept
+  in a second pass over the candidates' times 0.94-0.97x. Roots compared as fractions: 0.98-1.0x.
+- New: a partner whose own next event is a pair collision before the pair's time is skipped
+  (it will rescan before then, and finds the pair itself). The stale events halve (0.33 to 0.155
+  per collision) but the two more loads per neighbour cost more: 0.85-0.99x.
+- The scan as an out-of-line call: 0.81-0.89x; flat views of X and V in it: 0.975-1.0x.
+
 Earlier rounds (paired, within 3%): a lower bound c / (-2 b) skipping the root of pairs that
 cannot beat the best so far; the pair time computed without branches; skipping the riding test
 when there is no floor; per-cell contiguous slots instead of the linked lists (kernel alone
@@ -144,6 +169,7 @@ import time
 import numpy as np
 
 DYNAMO = {0.1: (55e3, 60e3), 0.4: (73e3, 82e3)}
+LIGGGHTS_REF = 4.1e6  # particle-steps/s at dt = 1e-5, measured here with DynamO's figures
 
 
 def _elastic(n, eta, collisions, repeat):
@@ -203,12 +229,42 @@ def _paper_bed(transient, duration, sample_dt):
                 events_per_s=(L.events - L0.events) / (w2 - w1))
 
 
+class _HostClock:
+    """The host's speed now against the day the peers were measured, read off LIGGGHTS.
+
+    DynamO cannot be run here, and the host's speed drifts by up to 2.4x between days: the same
+    build measured 3.5e5 and 8.3e5 collisions per CPU second on N = 10000 at 0.4. LIGGGHTS can.
+    Its reference, 4.1e6 particle-steps/s at dt = 1e-5 (``bench_softdem``), was measured on this
+    machine for the issues, as DynamO's figures were. ``factor()`` times a 0.1 s window of the
+    LIGGGHTS deck and returns its rate over that reference.
+
+    The scaled figure assumes two things: that both references were taken in the same state of
+    the host, and that DynamO, a C++ code run as one process like LIGGGHTS, follows the host's
+    speed as LIGGGHTS does. The part that was measured, the ratio of ed_bed's collisions to
+    LIGGGHTS's particle-steps on N = 10000 at 0.4, held with the host's speed: 0.106 side by
+    side on a host 2.14x as fast as the reference; 0.10-0.12 from the seventh session's
+    figures (a host at 0.71-0.85x, the two codes timed within the hour, not side by side)."""
+
+    def __init__(self):
+        import tempfile
+        from .bench_softdem import _Liggghts
+        self._tmp = tempfile.TemporaryDirectory()
+        self._lig = _Liggghts(self._tmp.name)
+        self.error = self._lig.error
+
+    def factor(self):
+        return self._lig.window(0.1) / LIGGGHTS_REF
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m studies bench ed_bed", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help="short runs (about a minute)")
     p.add_argument("--repeat", type=int, default=None, help="timings per elastic case (best kept)")
     p.add_argument("--skip-paper", action="store_true", help="only the elastic systems")
+    p.add_argument("--vs-liggghts", action="store_true",
+                   help="also time the LIGGGHTS deck before and after each elastic case and "
+                        "scale DynamO's figures by the host's speed now (see the docstring)")
     a = p.parse_args(argv)
     repeat = a.repeat if a.repeat is not None else (1 if a.quick else 3)
     ncol = 2e5 if a.quick else 1e6
@@ -223,13 +279,26 @@ def main(argv=None) -> int:
           f"{time.perf_counter() - t0:.1f} s")
     print("elastic hard spheres, periodic cube (collisions per CPU second; DynamO Release here: "
           "55-60k at 0.1, 73-82k at 0.4)")
+    clock = _HostClock() if a.vs_liggghts else None
+    if clock is not None and clock.error:
+        print(f"  LIGGGHTS: {clock.error}; no host calibration")
+        clock = None
     for n in (1000, 10000):
         for eta in (0.1, 0.4):
+            f0 = clock.factor() if clock else None
             r = _elastic(n, eta, ncol, repeat)
             lo, hi = DYNAMO[eta]
             print(f"  N={n:5d} packing={eta:.1f}: {r[0]:9.3g} collisions/CPU-s "
                   f"({r[0] / hi:.1f}-{r[0] / lo:.1f}x DynamO), {r[1]:9.3g} events/CPU-s, "
                   f"{r[2]:.2f} events per collision, {r[4]:.0f} collisions in {r[3]:.2f} s")
+            if clock:
+                # the faster of the two windows, as the case keeps its best repeat: if the
+                # host slowed during one of them, the scaled ratio errs low, not high
+                f = max(f0, clock.factor())
+                print(f"      host at {f:.2f}x its speed when DynamO was measured (LIGGGHTS "
+                      f"{f * LIGGGHTS_REF:.3g} against {LIGGGHTS_REF:.3g} particle-steps/s, "
+                      f"the faster of a window before and one after): "
+                      f"{r[0] / (f * hi):.1f}-{r[0] / (f * lo):.1f}x DynamO scaled to the host now")
     if not a.skip_paper:
         tr, du = (0.3, 0.5) if a.quick else (1.0, 6.0)
         b = _paper_bed(tr, du, 0.001)
