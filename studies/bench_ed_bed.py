@@ -151,7 +151,10 @@ Eighth session (no engine change kept; paired against the build of the time, 8-1
   in a second pass over the candidates' times 0.94-0.97x. Roots compared as fractions: 0.98-1.0x.
 - New: a partner whose own next event is a pair collision before the pair's time is skipped
   (it will rescan before then, and finds the pair itself). The stale events halve (0.33 to 0.155
-  per collision) but the two more loads per neighbour cost more: 0.85-0.99x.
+  per collision) but the two more loads per neighbour cost more: 0.85-0.99x. With the partner's
+  rescan time kept in one array (every event kind but a crossing makes it rescan), one load
+  more per neighbour: 0.95-1.01x. Each neighbour costs about 8 ns, and each instruction added
+  to it shows: the scan is bound by its instruction stream, not by a latency or a miss.
 - The scan as an out-of-line call: 0.81-0.89x; flat views of X and V in it: 0.975-1.0x.
 
 Earlier rounds (paired, within 3%): a lower bound c / (-2 b) skipping the root of pairs that
