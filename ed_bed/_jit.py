@@ -11,6 +11,7 @@ from __future__ import annotations
 import ast
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 import numba
@@ -64,6 +65,22 @@ def _invalidate_stale_cache() -> None:
 
 
 _invalidate_stale_cache()
+
+_announced = False
+
+
+def announce_compile() -> None:
+    """Say on stderr, once per process, that the kernels are about to be compiled when the
+    event loop has no cache yet: a cold compilation takes about 40 s of CPU, which a user would
+    otherwise take for a hang."""
+    global _announced
+    if _announced:
+        return
+    _announced = True
+    cache = Path(__file__).resolve().parent / "__pycache__"
+    if not any(cache.glob("loop.run_events-*.nbi")):
+        print("ed_bed: compiling the event loop for this machine (once, about 40 s of CPU; "
+              "cached in ed_bed/__pycache__ for later runs)", file=sys.stderr, flush=True)
 
 FLAGS = dict(fastmath=False, cache=True, nogil=True, error_model="numpy")
 

@@ -16,7 +16,7 @@ from typing import Optional
 import numpy as np
 
 from . import engine as E
-from ._jit import njit
+from ._jit import announce_compile, njit
 from .calendar import tree_build, tree_size
 from .config import (Box, ConstantRestitution, Floor, Options, Scene, State,
                      VelocityDependentRestitution)
@@ -194,6 +194,7 @@ class Simulation:
                              "(State.from_arrays(scene, ...))")
         self.scene = scene
         self.options = options
+        announce_compile()
         self._a = self._pack(scene, state, options)
         self._init_held()
         a = self._a

@@ -21,7 +21,7 @@ Public API (all SI units)::
     softdem.PAPER_BED_SETTLED   # path of the settled paper bed (State.load)
 
 Numerical failures raise subclasses of ``softdem.SimulationError(RuntimeError)``:
-``OverlapError``, ``NonFiniteError``, ``EnergyGrowthError``, ``NeighbourOverflowError``,
+``OverlapError`` (``InitialOverlapError`` for a State that overlaps already), ``NonFiniteError``, ``EnergyGrowthError``, ``NeighbourOverflowError``,
 ``ParallelStallError``.
 
 The contact law and its energy bookkeeping are documented in ``softdem.contact``, the
@@ -31,12 +31,12 @@ from .scene import Box, Floor, Material, Scene
 from .options import Options
 from .state import State
 from .ledger import Ledger, Sample
-from .errors import (EnergyGrowthError, NeighbourOverflowError, NonFiniteError,
-                     OverlapError, ParallelStallError, SimulationError)
+from .errors import (EnergyGrowthError, InitialOverlapError, NeighbourOverflowError,
+                     NonFiniteError, OverlapError, ParallelStallError, SimulationError)
 from .simulation import Simulation
 from .prepare import pour, PAPER_BED_SETTLED, paper_scene
 
 __all__ = ["Material", "Box", "Floor", "Scene", "Options", "State", "Simulation", "Sample",
            "Ledger", "pour", "paper_scene", "PAPER_BED_SETTLED", "SimulationError",
-           "OverlapError", "NonFiniteError", "EnergyGrowthError", "NeighbourOverflowError",
+           "OverlapError", "InitialOverlapError", "NonFiniteError", "EnergyGrowthError", "NeighbourOverflowError",
            "ParallelStallError"]

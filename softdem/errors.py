@@ -18,6 +18,12 @@ class OverlapError(SimulationError):
     """A contact overlap grew beyond ``Options.overlap_bound`` times the smaller radius."""
 
 
+class InitialOverlapError(OverlapError, ValueError):
+    """The initial State already overlaps beyond ``Options.overlap_bound``: bad input, raised by
+    the constructor (a ValueError naming ``State.x``), and an OverlapError with the pair's ids
+    and t = t_0."""
+
+
 class NonFiniteError(SimulationError):
     """A position, velocity or force became inf or NaN."""
 

@@ -19,8 +19,8 @@ import numpy as np
 from . import _kernel as K
 from ._energy import energies as _energies_kernel
 from .contact import damping_time_step, pair_constants
-from .errors import (EnergyGrowthError, NeighbourOverflowError, NonFiniteError,
-                     OverlapError, ParallelStallError)
+from .errors import (EnergyGrowthError, InitialOverlapError, NeighbourOverflowError,
+                     NonFiniteError, OverlapError, ParallelStallError)
 from .ledger import Ledger, Sample
 from .neighbours import NH, NPA, NPC, NPH, grid_shape, rebuild
 from .options import Options
@@ -95,6 +95,61 @@ def _warn_if_loaded(threads):
     return False
 
 
+def _check_initial_overlaps(scene, state, bound):
+    """Raise ``InitialOverlapError`` (a ValueError) naming the pair when the initial state holds an overlap
+    beyond ``Options.overlap_bound`` (the bound the run enforces at every step): it would
+    otherwise stop at the first step with an ``OverlapError`` that blames the time step.
+    Pairs by a k-d tree (scipy) with the periodic axes wrapped; the floor at s(t_0) and the
+    lid as planes."""
+    from scipy.spatial import cKDTree
+
+    x = np.asarray(state.x, float)
+    r = np.asarray(scene.radius, float)
+    n = x.shape[0]
+    box = scene.box
+    lengths = np.array([box.lx, box.ly, box.lz], float)
+    per = np.array(box.periodic, bool)
+    if n >= 2:
+        pos = x.copy()
+        size = np.empty(3)
+        for k in range(3):
+            if per[k]:
+                pos[:, k] = np.mod(pos[:, k], lengths[k])
+                pos[pos[:, k] >= lengths[k], k] = 0.0
+                size[k] = lengths[k]
+            else:  # an open axis: a box so large that no image comes near
+                pos[:, k] -= pos[:, k].min()
+                size[k] = 2.0 * pos[:, k].max() + 8.0 * r.max() + 1.0
+        pairs = cKDTree(pos, boxsize=size).query_pairs(2.0 * r.max(), output_type="ndarray")
+        if len(pairs):
+            d = pos[pairs[:, 0]] - pos[pairs[:, 1]]
+            d -= np.where(per, lengths, 0.0) * np.round(d / np.where(per, lengths, 1.0))
+            ri, rj = r[pairs[:, 0]], r[pairs[:, 1]]
+            ov = (ri + rj - np.sqrt(np.sum(d * d, axis=1))) / np.minimum(ri, rj)
+            k = int(np.argmax(ov))
+            if ov[k] > bound:
+                i, j = (int(v) for v in pairs[k])
+                raise InitialOverlapError(
+                    f"State.x is invalid: particles {i} and {j} overlap by {ov[k]:.3g} of the "
+                    f"smaller radius at t = {state.t:g} s, above Options.overlap_bound = {bound:g}; allowed: overlaps "
+                    "below the bound (soft spheres in contact overlap a little: a settled bed "
+                    "by about 1e-3 of a radius)", t=state.t, particles=(i, j))
+    walls = []
+    fl = scene.floor
+    if fl is not None:
+        s0 = fl.amplitude * math.sin(2.0 * math.pi * fl.frequency * state.t + fl.phase)
+        walls.append(("the floor", (r - (x[:, 2] - s0)) / r))
+    if scene.lid is not None:
+        walls.append(("the lid", (r - (scene.lid - x[:, 2])) / r))
+    for name, ov in walls:
+        k = int(np.argmax(ov))
+        if ov[k] > bound:
+            raise InitialOverlapError(
+                f"State.x is invalid: particle {k} overlaps {name} by {ov[k]:.3g} of its "
+                f"radius at t = {state.t:g} s, above Options.overlap_bound = {bound:g}; allowed: "
+                "overlaps below the bound", t=state.t, particles=(k,))
+
+
 class Simulation:
     """Hertz-Mindlin soft-sphere DEM of a Scene from a State (see README's protocol).
 
@@ -114,6 +169,7 @@ class Simulation:
         if not isinstance(options, Options):
             raise ValueError(f"Simulation.options = {options!r}: allowed softdem.Options or None")
         self.scene, self.options = scene, options
+        _check_initial_overlaps(scene, state, options.overlap_bound)
         self._setup(scene, options)
         self._pack_state(state)
         self.t_origin = state.t
@@ -301,6 +357,9 @@ class Simulation:
         """Integrate to the step-grid time nearest ``t`` [s] (t_0 + k dt, within 1e-6 dt;
         otherwise the first grid time after t).  Returns 0; raises a
         ``softdem.SimulationError`` subclass on numerical failure."""
+        if not math.isfinite(float(t)):
+            raise ValueError(f"advance_to(t = {t!r}): allowed a finite time >= the current "
+                             f"{self.t!r} s")
         k = (float(t) - self.t_origin) / self.dt
         kr = round(k)
         target = int(kr) if abs(k - kr) < 1e-6 else int(math.ceil(k))

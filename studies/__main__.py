@@ -28,6 +28,10 @@ def main(argv=None) -> int:
         return 0
     cmd, rest = argv[0], argv[1:]
     if cmd == "bench":
+        if rest and rest[0] in ("-h", "--help"):
+            print(f"usage: python -m studies bench {{{','.join(BENCHES)}}} [options]\n"
+                  "each bench takes --help")
+            return 0
         if not rest or rest[0] not in BENCHES:
             print(f"bench: choose one of {sorted(BENCHES)}", file=sys.stderr)
             return 2

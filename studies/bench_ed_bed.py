@@ -20,6 +20,8 @@ one run to the next: compare builds by alternating them, or better by a paired r
 process (two builds as two packages, the same trajectory in each, advanced in alternating
 chunks of 5e4 collisions; the ratio of each pair of chunks is robust where the rates are not).
 
+Development log.
+
 Measured here before this round, quick bench alternating with the build before the inlining
 (in brackets): N = 1000: 3.4-3.7e5 (2.0-2.2e5) collisions per CPU second at 0.1, 2.7-3.0e5
 (2.3e5) at 0.4; N = 10000: 2.7e5 (1.7e5) at 0.1, 2.6e5 (2.1e5) at 0.4; paired 1.7-1.8x at 0.1,
@@ -171,8 +173,10 @@ import time
 
 import numpy as np
 
+from .bench_softdem import LIGGGHTS_REF
+from .cli import usage_of
+
 DYNAMO = {0.1: (55e3, 60e3), 0.4: (73e3, 82e3)}
-LIGGGHTS_REF = 4.1e6  # particle-steps/s at dt = 1e-5, measured here with DynamO's figures
 
 
 def _elastic(n, eta, collisions, repeat):
@@ -260,7 +264,7 @@ class _HostClock:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m studies bench ed_bed", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m studies bench ed_bed", description=usage_of(__doc__),
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--quick", action="store_true", help="short runs (about a minute)")
     p.add_argument("--repeat", type=int, default=None, help="timings per elastic case (best kept)")

@@ -11,13 +11,15 @@ the same stage of the run: the vibrated steady state, where the bed has compress
 1700-2400 live contacts instead of the settled bed's 850); then the time the pour-and-settle takes
 (``softdem.pour``, seed 2014) unless ``--quick``.
 
-``--vs-liggghts`` also runs the LIGGGHTS 3.8 deck of ``../shared/peers/liggghts`` on the
+``--vs-liggghts`` also runs the LIGGGHTS 3.8 deck of ``studies/data/liggghts`` on the
 same scene (settled once, then ``--repeat`` windows of ``--duration``, default 0.1 s, at
 dt = 1e-5 on one process, each from the settled bed at t = 0), alternating each LIGGGHTS
 window with softdem's windows over the same span, also from its settled bed, and
 prints the ratio of each round and their median, because these machines (2 cores shared
 with other jobs) drift in speed by 1.5x over minutes: only figures taken seconds apart compare.  Reference on this machine: LIGGGHTS
 4.1e6 particle-steps/s at dt = 1e-5; targets 1.5x on one thread, 2.5x on two.
+
+Development log.
 
 Seventh session (2026-12-12).  The contact law now runs on blocks of up to 128 live
 contacts (``softdem._kernel``: the entry loop gathers a live contact's inputs into the block's
@@ -161,7 +163,9 @@ import resource
 import tempfile
 import time
 
-LIGGGHTS_REF = 4.1e6
+from .cli import usage_of
+
+LIGGGHTS_REF = 4.1e6  # particle-steps/s at dt = 1e-5, measured here for the issues
 
 
 def _peak_mb():
@@ -235,7 +239,7 @@ class _Liggghts:
 
 
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m studies bench softdem", description=__doc__,
+    ap = argparse.ArgumentParser(prog="python -m studies bench softdem", description=usage_of(__doc__),
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="short runs, no settling timing")
     ap.add_argument("--duration", type=float, default=None,

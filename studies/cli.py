@@ -4,18 +4,31 @@ from __future__ import annotations
 
 import argparse
 
-__all__ = ["study_parser", "executor_from"]
+__all__ = ["study_parser", "executor_from", "usage_of"]
+
+LOG_MARK = "\nDevelopment log."
+
+
+def usage_of(doc: str) -> str:
+    """A module docstring up to its development log (``LOG_MARK``), for ``--help``: the
+    log of measurements of earlier builds stays in the docstring, for the developers."""
+    head, sep, _ = doc.partition(LOG_MARK)
+    return head.rstrip() + ("\n\n(The measurements of earlier builds: this module's docstring.)"
+                            if sep else "")
 
 
 def study_parser(name: str, doc: str, engines=True) -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog=f"python -m studies {name}", description=doc,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default=f"studies_out/{name}", help="output folder")
+    p.add_argument("--out", default=f"studies_out/{name}", help="output folder (default: %(default)s)")
     p.add_argument("--cache", default="studies_out/cases",
-                   help="case cache shared by all studies (a case run by one is reused by another)")
+                   help="case cache shared by all studies (a case run by one is reused by another; "
+                        "default: %(default)s)")
     if engines:
-        p.add_argument("--engines", default="softdem,ed_bed", help="comma-separated engines")
-    p.add_argument("--workers", type=int, default=None, help="local processes (0: serial)")
+        p.add_argument("--engines", default="softdem,ed_bed",
+                       help="comma-separated engines (default: %(default)s)")
+    p.add_argument("--workers", type=int, default=None,
+                   help="local processes (0: serial; default: one per core)")
     p.add_argument("--scheduler", default=None, help="dask.distributed scheduler address")
     return p
 

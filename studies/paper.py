@@ -276,8 +276,10 @@ def claims(prof, kin, engines) -> pd.DataFrame:
 def main(argv=None) -> int:
     p = study_parser("paper", __doc__)
     p.add_argument("--quick", action="store_true", help="short runs (0.5 s after 0.3 s)")
-    p.add_argument("--duration", type=float, default=None)
-    p.add_argument("--transient", type=float, default=None)
+    p.add_argument("--duration", type=float, default=None,
+                   help="statistics window per case [s] (default: 6, with --quick 0.5)")
+    p.add_argument("--transient", type=float, default=None,
+                   help="transient before it [s] (default: 1, with --quick 0.3)")
     a = p.parse_args(argv)
     duration = a.duration or (0.5 if a.quick else 6.0)
     transient = a.transient or (0.3 if a.quick else 1.0)

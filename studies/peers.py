@@ -5,7 +5,7 @@ r"""The paper bed in a peer code (LIGGGHTS 3.8), compared with softdem on the sa
 
 Three parts, one concept (the same bed computed by someone else's code, measured with ours):
 
-1. **The runner** (``run_liggghts``) copies the deck of ``../shared/peers/liggghts`` into a
+1. **The runner** (``run_liggghts``) copies the deck of ``studies/data/liggghts`` into a
    work folder, settles the bed (``in.settle``) and vibrates it (``in.vibrate``: a transient,
    then a recording window with a per-particle dump every ``dump_every`` steps). It works in a
    temporary folder that is renamed to ``liggghts-<sha256 of the configuration>`` only when
@@ -137,8 +137,9 @@ __all__ = ["PEER_DECK", "LiggghtsMissing", "LiggghtsRun", "liggghts_executable",
            "SOFTDEM_LIGGGHTS_OPTIONS", "profile_from_samples", "run_softdem_profile",
            "compare_tables", "summarise", "compare_liggghts", "plot_comparison", "main"]
 
-#: the LIGGGHTS deck of the paper bed (README.md there)
-PEER_DECK = Path(__file__).resolve().parent.parent.parent / "shared" / "peers" / "liggghts"
+#: the LIGGGHTS deck of the paper bed (README.md there; a copy of ``../shared/peers/liggghts``,
+#: shipped so that a checkout anywhere finds it)
+PEER_DECK = Path(__file__).resolve().parent / "data" / "liggghts"
 #: the deck's spheres (``in.settle``: radius constant 0.006, density constant 1000) [m, kg/m^3]
 DECK_RADIUS = 0.006
 DECK_DENSITY = 1000.0

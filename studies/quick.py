@@ -50,12 +50,13 @@ def quick(out="studies_out/quick", engine="softdem", amplitude=0.001, frequency=
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m studies quick", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--out", default="studies_out/quick")
-    p.add_argument("--engine", default="softdem", choices=["softdem", "ed_bed"])
-    p.add_argument("--amplitude", type=float, default=0.001, help="A [m]")
-    p.add_argument("--frequency", type=float, default=100.0, help="f [Hz]")
-    p.add_argument("--duration", type=float, default=0.6, help="statistics window [s]")
-    p.add_argument("--transient", type=float, default=0.4, help="transient [s]")
+    p.add_argument("--out", default="studies_out/quick", help="output folder (default: %(default)s)")
+    p.add_argument("--engine", default="softdem", choices=["softdem", "ed_bed"],
+                   help="particle engine (default: %(default)s)")
+    p.add_argument("--amplitude", type=float, default=0.001, help="A [m] (default: %(default)s)")
+    p.add_argument("--frequency", type=float, default=100.0, help="f [Hz] (default: %(default)s)")
+    p.add_argument("--duration", type=float, default=0.6, help="statistics window [s] (default: %(default)s)")
+    p.add_argument("--transient", type=float, default=0.4, help="transient [s] (default: %(default)s)")
     a = p.parse_args(argv)
     table, kin = quick(a.out, a.engine, a.amplitude, a.frequency, a.duration, a.transient)
     with pd.option_context("display.max_rows", 200, "display.width", 200, "display.max_columns", 20,
@@ -66,5 +67,10 @@ def main(argv=None) -> int:
           f"wall {at['wall_seconds']:.1f} s, ledger residual {at['ledger_residual_rel']:.2e} "
           f"of the energy that flowed; bed averages (particle-weighted over all heights) "
           + ", ".join(f"{k} {float(v):.3g} J" for k, v in at["bulk"].items()))
-    print(f"written to {a.out}/ (profile.parquet, profile.csv, profiles.png)")
+    if kin is not None:
+        st = kin.attrs["status"]
+        print(f"kinetic theory (closure 'dense'): {getattr(st, 'name', st)}: "
+              f"{kin.attrs['message']}")
+    files = sorted(f.name for f in Path(a.out).iterdir() if f.is_file())
+    print(f"written to {a.out}/: {', '.join(files)}")
     return 0

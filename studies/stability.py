@@ -196,7 +196,7 @@ def stability(engines=("softdem", "ed_bed"), full=False, t_sim=None, wall_bound=
 
 def main(argv=None) -> int:
     p = study_parser("stability", __doc__)
-    p.add_argument("--full", action="store_true")
+    p.add_argument("--full", action="store_true", help="the whole matrix of cases (long)")
     p.add_argument("--quick", action="store_true", help="(default) the reduced matrix")
     a = p.parse_args(argv)
     table = stability(tuple(a.engines.split(",")), full=a.full, out=a.out)

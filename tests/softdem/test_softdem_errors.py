@@ -15,7 +15,18 @@ def test_overlap_beyond_bound_is_named():
     err = e.value
     assert isinstance(err, softdem.SimulationError) and isinstance(err, RuntimeError)
     assert set(err.particles) == {0, 1} and err.t == 0.0
-    assert "dt" in str(err) and "overlap_bound" in str(err)
+    assert "overlap_bound" in str(err)
+    # the State overlapped from the start: bad input, named as such, not a time-step failure
+    assert isinstance(err, softdem.InitialOverlapError) and isinstance(err, ValueError)
+    assert "State.x" in str(err) and "0.0833" in str(err)   # 8.3% of R
+    # the same spheres inside the floor, and overlapping a lid
+    fl = softdem.Scene(radius=[0.006], density=1000.0, material=m, gravity=9.81,
+                       box=softdem.Box(0.1, 0.1, 0.1, periodic=(True, True, False)),
+                       floor=softdem.Floor(), lid=0.05)
+    for z, where in ((0.0055, "floor"), (0.0445, "lid")):
+        with pytest.raises(ValueError, match=where) as e:
+            softdem.Simulation(fl, softdem.State.from_arrays(fl, [[0.05, 0.05, z]]))
+        assert "State.x" in str(e.value) and "0.0833" in str(e.value)
 
 
 def test_too_large_step_is_caught_not_silent():

@@ -94,3 +94,11 @@ def test_history_rows_are_springs(row, message):
         softdem.State(x=np.array([[0.05, 0.05, 0.006], [0.05, 0.05, 0.018]]), v=np.zeros((2, 3)),
                       w=np.zeros((2, 3)), t=0.0, pairs=np.array([[0, 1]]),
                       pair_history=np.array([row], float))
+
+
+@pytest.mark.parametrize("t", [np.nan, np.inf, -1.0])
+def test_advance_to_needs_a_finite_later_time(t):
+    sc = softdem.Scene(radius=[0.006], material=M, box=B, gravity=0.0)
+    sim = softdem.Simulation(sc, softdem.State.from_arrays(sc, [[0.05, 0.05, 0.05]]))
+    with pytest.raises(ValueError, match="advance_to"):
+        sim.advance_to(t)

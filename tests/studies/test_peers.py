@@ -166,7 +166,7 @@ def test_compare_tables_z_scores():
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("liggghts") is None, reason="liggghts not installed")
 @pytest.mark.skipif(not (peers.PEER_DECK / "in.vibrate").is_file(),
-                    reason="the LIGGGHTS deck (../shared/peers/liggghts) is not beside this checkout")
+                    reason="the LIGGGHTS deck (studies/data/liggghts) is missing")
 def test_short_real_comparison_agrees_in_the_dense_region(tmp_path):
     # ~5 min: LIGGGHTS settles 1 s, both codes vibrate 0.3 s + 0.5 s at 1 mm / 100 Hz from the
     # same settled bed. Tolerances, for the dense region (mean eta >= 0.5):
