@@ -658,10 +658,8 @@ def _close_rows(c, r0, r1, forces, finish, kick, drift, cown, sums, pa, pc, ph, 
 
 
 @njit
-def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
-          pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, zf, vf, vfh,
-          dtinc, edges, kick, drift):
-    """One pass over the rows lo..hi.
+def _pass(c, lo, hi, forces, finish, arrays, prm, zf, vf, vfh, dtinc, kick, drift):
+    """One pass over the rows lo..hi of the run ``arrays`` (``StepArrays``).
 
     With ``forces``: the contact forces of these rows (chunk c: the rows bounds[c]..
     bounds[c + 1]) into fb[c], ledger partials into acc[c].  With ``finish``: each particle's
@@ -686,6 +684,12 @@ def _pass(c, lo, hi, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm, b
     that layer among the chunks) once all the forces are in.  On one chunk the second pass
     is empty.  Which pass and which chunk finish a particle does not change its arithmetic
     (only how the ledger's partial sums are grouped)."""
+    pa, pc, ph, start, nbr, hist = (arrays.pa, arrays.pc, arrays.ph, arrays.start,
+                                    arrays.nbr, arrays.hist)
+    esrr, esmm, bounds, fb, pfb = arrays.esrr, arrays.esmm, arrays.bounds, arrays.fb, arrays.pfb
+    acc, acc2, dh, diag, bad = arrays.acc, arrays.acc2, arrays.dh, arrays.diag, arrays.bad
+    dmax, xref, box, periodic, edges = (arrays.dmax, arrays.xref, arrays.box, arrays.periodic,
+                                        arrays.edges)
     nch = fb.shape[0]
     fbc = fb[c]
     slot = c if forces else nch + c
@@ -880,22 +884,21 @@ def _need_rebuild(dmax, skin):
 
 
 @njit
-def _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start, n_nbr,
-                    n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds, dmax, box, periodic,
-                    ncell, prm, counters):
+def _rebuild_if_due(arrays, prm):
     """Rebuild the list when a particle may have crossed half the skin, and the second
     pass's ranges with it (``split_late``); returns 0, or the capacity the list needs (then
     nothing is counted and dmax is kept)."""
-    if _need_rebuild(dmax, prm.skin):
-        need = rebuild(pa, pc, ph, ids, xref, box, periodic, ncell, prm.skin,
-                       start, nbr, hist, esrr, esmm, n_start, n_nbr, n_hist, perm,
-                       inv, cell, cstart, tmp, bounds)
+    a = arrays
+    if _need_rebuild(a.dmax, prm.skin):
+        need = rebuild(a.pa, a.pc, a.ph, a.ids, a.xref, a.box, a.periodic, a.ncell, prm.skin,
+                       a.start, a.nbr, a.hist, a.esrr, a.esmm, a.n_start, a.n_nbr, a.n_hist,
+                       a.perm, a.inv, a.cell, a.cstart, a.tmp, a.bounds)
         if need > 0:
             return need
-        split_late(bounds, pc, pbounds)
-        counters[1] += 1
-        for c in range(dmax.shape[0]):
-            dmax[c] = 0.0
+        split_late(a.bounds, a.pc, a.pbounds)
+        a.counters[1] += 1
+        for c in range(a.dmax.shape[0]):
+            a.dmax[c] = 0.0
     return 0
 
 
@@ -912,16 +915,17 @@ def _floor_step(prm, counters, dt):
 
 
 @njit
-def _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out):
+def _end_step(done, more, arrays, dt):
     """Book the step, advance the counters and check it; returns (status, stop)."""
-    _book(acc, acc2, led, plast, dt)
+    a = arrays
+    _book(a.acc, a.acc2, a.led, a.plast, dt)
     if more:
-        counters[0] += 1
+        a.counters[0] += 1
     else:
-        counters[2] = 0
-    st = _check_diag(diag, bad, out)
+        a.counters[2] = 0
+    st = _check_diag(a.diag, a.bad, a.out)
     if st != OK or not more:
-        out[O_DONE] = done
+        a.out[O_DONE] = done
         return st, True
     return OK, False
 
@@ -972,48 +976,36 @@ def _flags(nch):
 # specialization of _pass for it.
 
 @njit
-def _chunks_serial(ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm,
-                   bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic,
-                   prm, zf, vf, vfh, dtinc, edges, kick, drift):
-    for c in range(fb.shape[0]):
-        _pass(c, ranges[c], ranges[c + 1], forces, finish, pa, pc, ph, start, nbr, hist,
-              esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
-              periodic, prm, zf, vf, vfh, dtinc, edges, kick, drift)
+def _chunks_serial(ranges, forces, finish, arrays, prm, zf, vf, vfh, dtinc, kick, drift):
+    for c in range(arrays.fb.shape[0]):
+        _pass(c, ranges[c], ranges[c + 1], forces, finish, arrays, prm, zf, vf, vfh, dtinc,
+              kick, drift)
 
 
 @njit_parallel
-def _chunks_parallel(ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm,
-                     bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic,
-                     prm, zf, vf, vfh, dtinc, edges, kick, drift):
-    for c in prange(fb.shape[0]):
-        _pass(np.int64(c), ranges[c], ranges[c + 1], forces, finish, pa, pc, ph, start,
-              nbr, hist, esrr, esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref,
-              box, periodic, prm, zf, vf, vfh, dtinc, edges, kick, drift)
+def _chunks_parallel(ranges, forces, finish, arrays, prm, zf, vf, vfh, dtinc, kick, drift):
+    for c in prange(arrays.fb.shape[0]):
+        _pass(np.int64(c), ranges[c], ranges[c + 1], forces, finish, arrays, prm, zf, vf, vfh,
+              dtinc, kick, drift)
 
 
 @njit
-def _chunks(par, ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr, esmm,
-            bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
-            zf, vf, vfh, dtinc, edges, kick, drift):
+def _chunks(par, ranges, forces, finish, arrays, prm, zf, vf, vfh, dtinc, kick, drift):
     """_pass over every chunk (rows ranges[c]..ranges[c + 1]), in parallel if ``par``."""
     if par:
-        _chunks_parallel(ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr,
-                         esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
-                         periodic, prm, zf, vf, vfh, dtinc, edges, kick, drift)
+        _chunks_parallel(ranges, forces, finish, arrays, prm, zf, vf, vfh, dtinc, kick, drift)
     else:
-        _chunks_serial(ranges, forces, finish, pa, pc, ph, start, nbr, hist, esrr,
-                       esmm, bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box,
-                       periodic, prm, zf, vf, vfh, dtinc, edges, kick, drift)
+        _chunks_serial(ranges, forces, finish, arrays, prm, zf, vf, vfh, dtinc, kick, drift)
 
 
 @njit
-def _thread_steps(c, nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
-                  n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds,
-                  fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell, prm,
-                  edges, counters, led, plast, out, bar, sf, si):
+def _thread_steps(c, nsteps, arrays, prm, bar, sf, si):
     """Thread c's share of nsteps steps in one parallel region (chunk c's force and finish
-    passes), the same sequence as ``advance``'s loop; thread 0 does the serial parts."""
-    nth = fb.shape[0]
+    passes), the same sequence as ``advance``'s loop; thread 0 does the serial parts.
+    ``bar`` the barrier's words, ``sf`` the step's floor (z, v, v at the half step) and ``si``
+    the region's shared integers (``S_*``), written by thread 0."""
+    bounds, pbounds, counters, out = arrays.bounds, arrays.pbounds, arrays.counters, arrays.out
+    nth = arrays.fb.shape[0]
     if not rendezvous(bar, nth):
         si[S_FALLBACK] = 1
         return
@@ -1022,9 +1014,7 @@ def _thread_steps(c, nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm
     done = 0
     while True:
         if c == 0 and si[S_STOP] == 0:
-            need = _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm,
-                                   n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp,
-                                   bounds, pbounds, dmax, box, periodic, ncell, prm, counters)
+            need = _rebuild_if_due(arrays, prm)
             if need > 0:
                 out[O_DONE] = done
                 out[O_NEED] = need
@@ -1052,31 +1042,22 @@ def _thread_steps(c, nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm
                 lo, hi, forces = bounds[c], bounds[c + 1], yes
             else:
                 lo, hi, forces = pbounds[c], pbounds[c + 1], no
-            _pass(c, lo, hi, forces, yes, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
-                  fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
-                  zf, vf, vfh, dt, edges, yes, more)
+            _pass(c, lo, hi, forces, yes, arrays, prm, zf, vf, vfh, dt, yes, more)
             if not wait(bar, nth):
                 si[S_STATUS] = STALL
                 return
         if c == 0:
-            st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad,
-                                 out)
+            st, stop = _end_step(done, more, arrays, dt)
             if stop:
                 si[S_STATUS] = st
                 si[S_STOP] = 1
 
 
 @njit_parallel
-def _region(nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start, n_nbr,
-            n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds, fb, pfb, acc, acc2, dh,
-            diag, bad, dmax, box, periodic, ncell, prm, edges, counters, led, plast, out,
-            bar, sf, si):
+def _region(nsteps, arrays, prm, bar, sf, si):
     """One parallel region over the chunks, one per thread (``_thread_steps``)."""
-    for c in prange(fb.shape[0]):
-        _thread_steps(np.int64(c), nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr,
-                      esmm, n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds,
-                      pbounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, ncell,
-                      prm, edges, counters, led, plast, out, bar, sf, si)
+    for c in prange(arrays.fb.shape[0]):
+        _thread_steps(np.int64(c), nsteps, arrays, prm, bar, sf, si)
 
 
 # counters = [steps, rebuilds, mid-step flag]: the flag is 1 when the positions have been
@@ -1087,25 +1068,18 @@ def _region(nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start
 def advance(par, nsteps, arrays, prm):
     """Advance nsteps steps, the chunks SERIAL or LAUNCHES (see above), of the run held by
     ``arrays`` (a ``StepArrays``) with the constants ``prm`` (``Params``); returns a status."""
-    (pa, pc, ph, ids, xref, start, nbr, hist, esrr,
-     esmm, n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp,
-     bounds, pbounds, fb, pfb, acc, acc2, dh, diag, bad,
-     dmax, box, periodic, ncell, edges, counters, led, plast, out) = arrays
+    bounds, pbounds, counters, out = arrays.bounds, arrays.pbounds, arrays.counters, arrays.out
     dt = prm.dt
-    nch = fb.shape[0]
+    nch = arrays.fb.shape[0]
     yes, no = _flags(nch)
     done = 0
     if counters[2] == 0:
-        _chunks(par != SERIAL, bounds, no, no, pa, pc, ph, start, nbr, hist, esrr, esmm,
-                bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
-                 0.0, 0.0, 0.0, dt, edges, no, yes)
+        _chunks(par != SERIAL, bounds, no, no, arrays, prm, 0.0, 0.0, 0.0, dt, no, yes)
         counters[0] += 1
         counters[2] = 1
     launch = par != SERIAL
     while True:
-        need = _rebuild_if_due(pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start,
-                               n_nbr, n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds,
-                               dmax, box, periodic, ncell, prm, counters)
+        need = _rebuild_if_due(arrays, prm)
         if need > 0:
             out[O_DONE] = done
             out[O_NEED] = need
@@ -1113,14 +1087,10 @@ def advance(par, nsteps, arrays, prm):
         zf, vf, vfh = _floor_step(prm, counters, dt)
         done += 1
         more = done < nsteps
-        _chunks(launch, bounds, yes, yes, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
-                fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
-                zf, vf, vfh, dt, edges, yes, more)
+        _chunks(launch, bounds, yes, yes, arrays, prm, zf, vf, vfh, dt, yes, more)
         if nch > 1:
-            _chunks(launch, pbounds, no, yes, pa, pc, ph, start, nbr, hist, esrr, esmm,
-                    bounds, fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
-                     zf, vf, vfh, dt, edges, yes, more)
-        st, stop = _end_step(done, more, acc, acc2, led, plast, dt, counters, diag, bad, out)
+            _chunks(launch, pbounds, no, yes, arrays, prm, zf, vf, vfh, dt, yes, more)
+        st, stop = _end_step(done, more, arrays, dt)
         if stop:
             return st
 
@@ -1132,27 +1102,18 @@ def advance_region(nsteps, arrays, prm):
     ``out[O_FALLBACK] = 1`` when the region's threads did not all start: then no step was taken
     (``out[O_DONE] = 0``) and the caller goes on with ``advance``; ``out[O_PAUSES]``: the pauses
     spent at the barriers."""
-    (pa, pc, ph, ids, xref, start, nbr, hist, esrr,
-     esmm, n_start, n_nbr, n_hist, perm, inv, cell, cstart, tmp,
-     bounds, pbounds, fb, pfb, acc, acc2, dh, diag, bad,
-     dmax, box, periodic, ncell, edges, counters, led, plast, out) = arrays
+    counters, out = arrays.counters, arrays.out
     dt = prm.dt
-    nch = fb.shape[0]
-    yes, no = _flags(nch)
+    yes, no = _flags(arrays.fb.shape[0])
     out[O_FALLBACK] = 0.0
     if counters[2] == 0:
-        _chunks(yes, bounds, no, no, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
-                pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm,
-                0.0, 0.0, 0.0, dt, edges, no, yes)
+        _chunks(yes, arrays.bounds, no, no, arrays, prm, 0.0, 0.0, 0.0, dt, no, yes)
         counters[0] += 1
         counters[2] = 1
     bar = np.zeros(NBAR, np.int64)
     sf = np.zeros(3)
     si = np.zeros(3, np.int64)
-    _region(nsteps, pa, pc, ph, ids, xref, start, nbr, hist, esrr, esmm, n_start, n_nbr,
-            n_hist, perm, inv, cell, cstart, tmp, bounds, pbounds, fb, pfb, acc, acc2, dh,
-            diag, bad, dmax, box, periodic, ncell, prm, edges, counters, led, plast,
-            out, bar, sf, si)
+    _region(nsteps, arrays, prm, bar, sf, si)
     out[O_PAUSES] = bar[SPUN]
     if si[S_FALLBACK] != 0:
         out[O_DONE] = 0.0
@@ -1162,20 +1123,13 @@ def advance_region(nsteps, arrays, prm):
 
 
 @njit
-def initial_forces(pa, pc, ph, xref, start, nbr, hist, esrr, esmm, bounds, pbounds,
-                   fb, pfb, acc, acc2, dh, diag, bad, dmax, box, periodic, prm, edges,
-                   t, plast, out):
+def initial_forces(arrays, prm, t):
     """Forces at the current state (no history increment, v_p = v), for the first step."""
     zf, vf = _floor_at(prm, t)
-    nch = fb.shape[0]
-    yes, no = _flags(nch)
+    yes, no = _flags(arrays.fb.shape[0])
     # the two passes of a step without its kicks and drifts (see _pass)
-    _chunks(no, bounds, yes, yes, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds, fb,
-            pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, zf, vf, vf,
-            0.0, edges, no, no)
-    split_late(bounds, pc, pbounds)
-    _chunks(no, pbounds, no, yes, pa, pc, ph, start, nbr, hist, esrr, esmm, bounds,
-            fb, pfb, acc, acc2, dh, diag, bad, dmax, xref, box, periodic, prm, zf, vf,
-            vf, 0.0, edges, no, no)
-    _collect(acc, acc2, plast)
-    return _check_diag(diag, bad, out)
+    _chunks(no, arrays.bounds, yes, yes, arrays, prm, zf, vf, vf, 0.0, no, no)
+    split_late(arrays.bounds, arrays.pc, arrays.pbounds)
+    _chunks(no, arrays.pbounds, no, yes, arrays, prm, zf, vf, vf, 0.0, no, no)
+    _collect(arrays.acc, arrays.acc2, arrays.plast)
+    return _check_diag(arrays.diag, arrays.bad, arrays.out)

@@ -188,12 +188,7 @@ class Simulation:
         # the first force evaluation must not alter the given history (its Coulomb check
         # sees full-step velocities): keep the history as given
         hist0, ph0 = self.hist.copy(), self.ph.copy()
-        st = K.initial_forces(self.pa, self.pc, self.ph, self.xref, self.start,
-                              self.nbr, self.hist, self.esrr, self.esmm, self.bounds,
-                              self.pbounds, self.fb, self.pfb, self.acc, self.acc2, self.dh,
-                              self.diag, self.bad,
-                              self.dmax, self.box, self.periodic, self.prm,
-                              self.edges, self.t_origin, self.plast, self.out)
+        st = K.initial_forces(self._kernel_arrays(), self.prm, self.t_origin)
         self._raise_status(st)
         self.hist[:, :4] = hist0[:, :4]
         self.ph[:, :8] = ph0[:, :8]
