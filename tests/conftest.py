@@ -10,9 +10,15 @@ the reference the conformance suite (tests/conformance) checks beside softdem an
 """
 from __future__ import annotations
 
+import os
+
+# the layer the README advises for multi-thread softdem (under TBB the iterations of one
+# parallel region need not run at the same time, so a long region with barriers may fall
+# back on a loaded host); set before numba reads its configuration
+os.environ.setdefault("NUMBA_THREADING_LAYER", "omp")
+
 import dataclasses
 import math
-import os
 import types
 from typing import Optional
 
