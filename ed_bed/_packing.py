@@ -2,11 +2,13 @@
 
 Parameters travel in ``fp`` (floats) and ``ip`` (integers) at the slots named in ``engine``
 (``F_*``, ``I_*``); the cell grid in ``GF``/``GI``; per-sphere state, the calendar, the ledger
-(``LED``, slots ``L_*``) and counters (``CNTR``, slots ``C_*``) in arrays named in ``ARRAYS``.
+(``LED``, slots ``L_*``) and counters (``CNTR``, slots ``C_*``) in the fields of ``LoopArrays``
+(``ARRAYS``, its field names), the one record the loop's entry points take.
 """
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -73,9 +75,73 @@ def _grid(scene: Scene, options: Options):
     return GF, GI
 
 
-ARRAYS = ("X", "V", "W", "TP", "TL", "RIDE", "R", "M", "INER", "CNT", "CC", "CELL", "HEAD", "NXT",
-           "PRV", "fp", "ip", "GF", "GI", "EVT", "EVK", "EVP", "EVC", "TREE", "TT", "PT", "PP", "PC", "PK", "LED", "CNTR", "DH",
-           "DE", "SH", "SE", "WC", "diag", "clock", "TRF", "TRI")
+class LoopArrays(NamedTuple):
+    """The arrays of one run that ``loop.init_calendar`` and ``loop.run_events`` work on (all
+    owned by the ``Simulation``; SI units, sphere i in row i).
+
+    Spheres: X, V, W (N, 3) position [m], velocity [m/s], angular velocity [rad/s] at the
+    sphere's own time TP (N,) [s] (delayed states); TL (N,) the time of its last collision (the
+    TC rule); RIDE (N,) 1 while it rides the floor; R, M, INER (N,) radius, mass, moment of
+    inertia; CNT (N,) its collision count (a prediction is stale once the partner's changed).
+    Cells: CC (N, 3) its cell coordinates, CELL (N,) its cell, HEAD (cells,), NXT, PRV (N,) the
+    cells' linked lists; GF (10,) box lengths, cell widths, grid origin, lid height and GI (6,)
+    cells per axis and periodic flags (``_grid``).  Parameters: fp, ip at the slots ``F_*``,
+    ``I_*`` of ``engine``.  The calendar: EVT, EVK, EVP, EVC (N,) each sphere's next event time,
+    kind, partner and the partner's count when predicted; TREE, TT (2P,) the tournament tree
+    of those times (``calendar``); PT, PP, PC, PK (N,) the best pair prediction kept per sphere.
+    Books: LED (NL,) the energy ledger at ``L_*``, CNTR (NC,) counters at ``C_*``; DH (bins,)
+    dissipation by height with DE its edges; SH (3, bins) the collisional stress zz, xx and heat
+    flux with SE its edges (``_stress``); WC (N,) each sphere's events in the storm window; diag
+    (8,) a failure's report; clock (2,) the loop's time and the last event's; TRF, TRI the
+    event trace (float and integer columns, ``Options.trace`` rows)."""
+    X: np.ndarray
+    V: np.ndarray
+    W: np.ndarray
+    TP: np.ndarray
+    TL: np.ndarray
+    RIDE: np.ndarray
+    R: np.ndarray
+    M: np.ndarray
+    INER: np.ndarray
+    CNT: np.ndarray
+    CC: np.ndarray
+    CELL: np.ndarray
+    HEAD: np.ndarray
+    NXT: np.ndarray
+    PRV: np.ndarray
+    fp: np.ndarray
+    ip: np.ndarray
+    GF: np.ndarray
+    GI: np.ndarray
+    EVT: np.ndarray
+    EVK: np.ndarray
+    EVP: np.ndarray
+    EVC: np.ndarray
+    TREE: np.ndarray
+    TT: np.ndarray
+    PT: np.ndarray
+    PP: np.ndarray
+    PC: np.ndarray
+    PK: np.ndarray
+    LED: np.ndarray
+    CNTR: np.ndarray
+    DH: np.ndarray
+    DE: np.ndarray
+    SH: np.ndarray
+    SE: np.ndarray
+    WC: np.ndarray
+    diag: np.ndarray
+    clock: np.ndarray
+    TRF: np.ndarray
+    TRI: np.ndarray
+
+
+ARRAYS = LoopArrays._fields
+
+
+def loop_arrays(a: dict) -> LoopArrays:
+    """The record of the arrays ``a`` (a dict keyed by ``ARRAYS``, as ``pack`` returns)."""
+    return LoopArrays(**{k: a[k] for k in ARRAYS})
 
 
 def pack(scene: Scene, state: State, options: Options) -> dict:

@@ -43,9 +43,15 @@ from .rules import collide_held, collide_pair, collide_wall, restitution
 
 
 @njit
-def init_calendar(t, X, V, TP, RIDE, R, CNT, CC, CELL, HEAD, NXT, PRV, fp, ip, GF, GI,
-                  EVT, EVK, EVP, EVC, TREE, TT, PT, PP, PC, PK, CNTR):
-    """Assign cells, predict every sphere's first event at time t, build the tree."""
+def init_calendar(t, arrays):
+    """Assign cells, predict every sphere's first event at time t, build the tree
+    (``arrays``: a ``_packing.LoopArrays``)."""
+    (X, V, TP, RIDE, R, CNT, CC, CELL, HEAD, NXT, PRV, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE,
+     TT, PT, PP, PC, PK, CNTR) = (
+        arrays.X, arrays.V, arrays.TP, arrays.RIDE, arrays.R, arrays.CNT, arrays.CC, arrays.CELL,
+        arrays.HEAD, arrays.NXT, arrays.PRV, arrays.fp, arrays.ip, arrays.GF, arrays.GI,
+        arrays.EVT, arrays.EVK, arrays.EVP, arrays.EVC, arrays.TREE, arrays.TT, arrays.PT,
+        arrays.PP, arrays.PC, arrays.PK, arrays.CNTR)
     n = ip[I_N]
     HEAD[:] = -1
     for i in range(n):
@@ -197,51 +203,50 @@ def _execute_wall(kind, i, t, X, V, W, TL, RIDE, R, M, INER, fp, LED, CNTR, tc, 
 
 
 @njit
-def run_events(t_end, clock, X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, HEAD, NXT, PRV,
-               fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, TT, PT, PP, PC, PK, LED, CNTR, DH, DE, SH, SE, WC, diag, TRF,
-               TRI):
-    """Process events up to t_end [s]; returns a ``Status`` code (0: reached t_end)."""
+def run_events(t_end, arrays):
+    """Process the events of the run ``arrays`` (a ``_packing.LoopArrays``) up to t_end [s];
+    returns a ``Status`` code (0: reached t_end)."""
     # borrowed views: no reference counting in the calls below (see _jit.borrow)
-    clock = borrow(clock)
-    X = borrow(X)
-    V = borrow(V)
-    W = borrow(W)
-    TP = borrow(TP)
-    TL = borrow(TL)
-    RIDE = borrow(RIDE)
-    R = borrow(R)
-    M = borrow(M)
-    INER = borrow(INER)
-    CNT = borrow(CNT)
-    CC = borrow(CC)
-    CELL = borrow(CELL)
-    HEAD = borrow(HEAD)
-    NXT = borrow(NXT)
-    PRV = borrow(PRV)
-    fp = borrow(fp)
-    ip = borrow(ip)
-    GF = borrow(GF)
-    GI = borrow(GI)
-    EVT = borrow(EVT)
-    EVK = borrow(EVK)
-    EVP = borrow(EVP)
-    EVC = borrow(EVC)
-    TREE = borrow(TREE)
-    TT = borrow(TT)
-    PT = borrow(PT)
-    PP = borrow(PP)
-    PC = borrow(PC)
-    PK = borrow(PK)
-    LED = borrow(LED)
-    CNTR = borrow(CNTR)
-    DH = borrow(DH)
-    DE = borrow(DE)
-    SH = borrow(SH)
-    SE = borrow(SE)
-    WC = borrow(WC)
-    diag = borrow(diag)
-    TRF = borrow(TRF)
-    TRI = borrow(TRI)
+    clock = borrow(arrays.clock)
+    X = borrow(arrays.X)
+    V = borrow(arrays.V)
+    W = borrow(arrays.W)
+    TP = borrow(arrays.TP)
+    TL = borrow(arrays.TL)
+    RIDE = borrow(arrays.RIDE)
+    R = borrow(arrays.R)
+    M = borrow(arrays.M)
+    INER = borrow(arrays.INER)
+    CNT = borrow(arrays.CNT)
+    CC = borrow(arrays.CC)
+    CELL = borrow(arrays.CELL)
+    HEAD = borrow(arrays.HEAD)
+    NXT = borrow(arrays.NXT)
+    PRV = borrow(arrays.PRV)
+    fp = borrow(arrays.fp)
+    ip = borrow(arrays.ip)
+    GF = borrow(arrays.GF)
+    GI = borrow(arrays.GI)
+    EVT = borrow(arrays.EVT)
+    EVK = borrow(arrays.EVK)
+    EVP = borrow(arrays.EVP)
+    EVC = borrow(arrays.EVC)
+    TREE = borrow(arrays.TREE)
+    TT = borrow(arrays.TT)
+    PT = borrow(arrays.PT)
+    PP = borrow(arrays.PP)
+    PC = borrow(arrays.PC)
+    PK = borrow(arrays.PK)
+    LED = borrow(arrays.LED)
+    CNTR = borrow(arrays.CNTR)
+    DH = borrow(arrays.DH)
+    DE = borrow(arrays.DE)
+    SH = borrow(arrays.SH)
+    SE = borrow(arrays.SE)
+    WC = borrow(arrays.WC)
+    diag = borrow(arrays.diag)
+    TRF = borrow(arrays.TRF)
+    TRI = borrow(arrays.TRI)
     n = ip[I_N]
     p = ip[I_P]
     tc = fp[F_TC]

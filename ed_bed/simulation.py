@@ -22,7 +22,7 @@ from . import checkpoint
 from . import engine as E
 from ._geometry import worst_overlap
 from ._jit import announce_compile
-from ._packing import ARRAYS, pack, sync
+from ._packing import ARRAYS, loop_arrays, pack, sync
 from .config import Options, Scene, State, check_state
 from .errors import (CheckpointError, EventStorm, FailedSimulationError, NonFiniteError,
                      OverlapError, SimulationError)
@@ -59,10 +59,7 @@ class Simulation:
         self._a = pack(scene, state, options)
         self._init_held()
         a = self._a
-        init_calendar(state.t, a["X"], a["V"], a["TP"], a["RIDE"], a["R"], a["CNT"], a["CC"],
-                      a["CELL"], a["HEAD"], a["NXT"], a["PRV"], a["fp"], a["ip"], a["GF"], a["GI"],
-                      a["EVT"], a["EVK"], a["EVP"], a["EVC"], a["TREE"], a["TT"], a["PT"], a["PP"], a["PC"],
-                      a["PK"], a["CNTR"])
+        init_calendar(state.t, loop_arrays(a))
 
     def _energies(self):
         x, v = self._synced()
@@ -153,11 +150,7 @@ class Simulation:
 
     def _run(self, t):
         a = self._a
-        st = run_events(t, a["clock"], a["X"], a["V"], a["W"], a["TP"], a["TL"], a["RIDE"], a["R"],
-                        a["M"], a["INER"], a["CNT"], a["CC"], a["CELL"], a["HEAD"], a["NXT"], a["PRV"],
-                        a["fp"], a["ip"], a["GF"], a["GI"], a["EVT"], a["EVK"], a["EVP"], a["EVC"],
-                        a["TREE"], a["TT"], a["PT"], a["PP"], a["PC"], a["PK"], a["LED"], a["CNTR"],
-                        a["DH"], a["DE"], a["SH"], a["SE"], a["WC"], a["diag"], a["TRF"], a["TRI"])
+        st = run_events(t, loop_arrays(a))
         if st != E.Status.OK:
             self.failure = self._failure(int(st))
             raise self.failure
