@@ -15,31 +15,29 @@ LIGGGHTS' ``hertz`` with ``tangential history``; the law of Liu, Wang & Zhang, A
     \delta_t \leftarrow \mathrm{rot}(\delta_t) + \Delta t\, v_t^{(n+1/2)},\qquad
     F_t = -S_t \delta_t - c_t v_t,\quad |F_t| \le \mu \max(F_n, 0)
 
-alpha [m] the overlap, n the unit normal from j to i, v_n = v . n (< 0 approaching), v_t the
-contact point's tangential relative velocity; "paper" damping is that paper's eq. 10, c_t = c_n.
-rot keeps |delta_t| and turns it into the current tangent plane.  Sliding (|-S_t delta_t - c_t v_t|
-> mu F_n): the total tangential force is scaled to mu F_n along its own direction, the spring
-holds all of it (delta_t = -F_t / S_t) and no damping acts.  No friction under a tensile F_n.
-Floor and lid: R_j, m_j -> infinity (R* = R_i, m* = m_i), the floor's material and velocity.
+alpha [m] the overlap, n the unit normal from j to i, v_n = v . n (< 0 approaching), v_t the contact
+point's tangential relative velocity; "paper" damping is that paper's eq. 10, c_t = c_n. rot keeps
+|delta_t| and turns it into the current tangent plane.  Sliding (|-S_t delta_t - c_t v_t| > mu F_n):
+the total tangential force is scaled to mu F_n along its own direction, the spring holds all of
+it (delta_t = -F_t / S_t), no damping acts; no friction under a tensile F_n.  Floor and lid:
+R_j, m_j -> infinity (R* = R_i, m* = m_i), the floor's material and velocity.
 
-*Normal force.*  Unclamped (default), F_n turns slightly tensile as a damped contact ends, and
-the dimensionless motion a'' = -a^{3/2} - sqrt(5) |beta| a^{1/4} a' returns exactly the nominal
-e for any speed and size (Antypov & Elliott, EPL 94, 50004 (2011)).  Clamped
-(``Options.normal_clamp``): max(F_n, 0), ending when it vanishes; restitution
-``model_restitution(e, clamped=True)``: 0.2527, 0.3608, 0.5503, 0.9020 at e = 0.1, 0.25, 0.5, 0.9.
-Elastic normal energy: (8/15) E* sqrt(R*) alpha^{5/2}.
+*Normal force* (elastic energy (8/15) E* sqrt(R*) alpha^{5/2}). Unclamped (default), F_n turns
+slightly tensile as a damped contact ends, and the dimensionless motion a'' = -a^{3/2} - sqrt(5)
+|beta| a^{1/4} a' returns exactly the nominal e for any speed and size (Antypov & Elliott, EPL 94,
+50004 (2011)). Clamped (``Options.normal_clamp``): max(F_n, 0), restitution 0.2527, 0.3608, 0.5503,
+0.9020 at e = 0.1, 0.25, 0.5, 0.9 (``model_restitution``).
 
-*Energy.*  Returned per contact and step: the forces whose work is dissipation (normal damping;
+*Energy.* Returned per contact and step: the forces whose work is dissipation (normal damping;
 tangential damping, or the whole F_t when sliding), booked exactly by the integrator
 (``softdem._kernel``), and the discrete tangential loss q_t [J]: in a sliding step minus the change
 of (1/2) S_t |delta_t|^2; minus the stiffness-change gain (1/2) (S_{k+1} - S_k) rot(delta_k) .
 delta_{k+1} (the no-slip model is not conservative); and the ends of each sticking run of Verlet's
 spring-energy error r_k = H_{k-1} - H_k, H_k = (dt/2) rot(F_k) . v_{k+1/2}, which telescopes inside
 a run: +H when a contact starts to stick, -H when it starts to slide (flag "stuck at the previous
-step" in the history).  Along a damped normal contact the trapezoid rule's error (1/12) F''
-dalpha^3 on the Hertz work does not telescope, F'' alpha'^3 = d/dt[F' alpha'^2 + F^2/m*] +
-2 c S_n alpha'^2 / m*: an unbooked force -(omega dt)^2 / 6 times the damping force (omega^2 =
-S_n/m*) returns the (dt^2/12) int 2 c S_n alpha'^2 / m* dt it leaks.
+step" in the history). Along a damped normal contact the trapezoid rule leaks (dt^2/12) int 2 c S_n
+alpha'^2 / m* dt of the Hertz work (F'' alpha'^3 = d/dt[F' alpha'^2 + F^2/m*] + 2 c S_n alpha'^2 /
+m*); an unbooked force -(omega dt)^2 / 6 times the damping force (omega^2 = S_n / m*) returns it.
 """
 from __future__ import annotations
 

@@ -70,9 +70,14 @@ def test_benches_use_public_engine_api_and_no_other_bench():
     assert private == []
 
 
-def test_module_docstrings_are_at_most_40_lines():
-    long = {str(p.relative_to(ROOT)): len((ast.get_docstring(t) or "").splitlines())
-            for p, t in modules()}
+@pytest.mark.parametrize("package", ["studies", "softdem", "ed_bed"])
+def test_module_docstrings_are_at_most_40_lines(package):
+    # a module's docstring says what it is and from which equations; the rest lives beside
+    # the functions or in docs/
+    base = ROOT.parent / package
+    long = {str(p.relative_to(base)): len((ast.get_docstring(ast.parse(p.read_text())) or "")
+                                           .splitlines())
+            for p in sorted(base.rglob("*.py"))}
     assert {k: v for k, v in long.items() if v > 40} == {}
 
 
