@@ -66,20 +66,33 @@ class Status(IntEnum):
     NONFINITE = 3
 
 
-# fp: float parameters
+# The loop's parameters and books are plain arrays read by the slot names below (an
+# array-of-fields convention: one compiled signature whatever the scene).
+# fp, float parameters: F_G gravity [m/s^2]; the floor s(t) = F_A sin(F_W t + F_PHI) [m, rad/s,
+# rad], its restitution F_EW, friction F_MUW and tangential restitution F_BW (< 0: smooth);
+# F_TC the TC rule's time [s]; F_VSTICK the sticking threshold [m/s]; the spheres' friction
+# F_MU and tangential restitution F_BETA; the restitution law's F_LP0, F_LP1 (constant: e, -;
+# velocity-dependent: e0, v0 [m/s]); F_STORM the event-storm bound [events per sphere per s],
+# F_STIME its time [s]; F_OVTOL the overlap tolerance (fraction of the contact distance).
 F_G, F_A, F_W, F_PHI, F_EW, F_MUW, F_BW, F_TC, F_VSTICK, F_MU, F_BETA, F_LP0, F_LP1, \
     F_STORM, F_OVTOL, F_STIME = range(16)
 NF = 16
-# ip: integer parameters
+# ip, integer parameters: I_N spheres; I_FLOOR, I_LID present (0/1); I_LAW the restitution law
+# (rules.LAW_*); I_ROUGH rough spheres (0/1); I_CHECK the overlap check on (0/1); I_NBINS
+# dissipation bins; I_WINDOW events per storm window; I_P the calendar tree's leaves;
 # I_STOP_PP, I_STOP_EV: the loop returns once the pair-collision / event counter reaches them
 I_N, I_FLOOR, I_LID, I_LAW, I_ROUGH, I_CHECK, I_NBINS, I_WINDOW, I_P, I_STOP_PP, I_STOP_EV = range(11)
 NI = 11
 NEVER = 2 ** 62  # a stop target never reached
-# geometry: GF = [Lx, Ly, Lz, hx, hy, hz, ox, oy, oz, lid], GI = [ncx, ncy, ncz, px, py, pz]
-# ledger LED
+# geometry: GF = [Lx, Ly, Lz, hx, hy, hz, ox, oy, oz, lid] (box, cell widths, grid origin, lid
+# height [m]), GI = [ncx, ncy, ncz, px, py, pz] (cells per axis, periodic flags)
+# ledger LED [J]: work of the floor and the lid, losses of pair normal / tangential and of
+# wall normal / tangential impulses, and the collision virial sum |r_ij| J_n [J s]
 L_FLOOR, L_LID, L_PPN, L_PPT, L_PFN, L_PFT, L_VIR = range(7)
 NL = 7
-# counters CNTR
+# counters CNTR: events, pair / floor / lid collisions, cell crossings, take-offs, rides,
+# stale predictions, TC-elastic collisions, rechecks, events in the storm window, trace rows
+# written and lost, conservative-advancement steps (pairs with a riding sphere)
 C_EVENTS, C_PP, C_FLOOR, C_LID, C_CELL, C_TAKEOFF, C_RIDE, C_STALE, C_TC, C_RECHECK, C_WIN, \
     C_TRACE, C_TRACE_LOST, C_ADVANCE = range(14)
 NC = 14
