@@ -285,8 +285,8 @@ def test_sample_is_read_only_and_probes_do_not_change_the_trajectory(tmp_path):
 
 def test_a_state_at_a_later_time_sees_the_floor_at_that_time():
     """The floor law depends on omega t + phi0 only: a run from t_0 with phase phi0 is the run
-    from 0 with phase phi0 + omega t_0 (up to the round-off of the phase, ~1e-16 rad).  The
-    kernel used to put the floor at s(k dt) instead of s(t_0 + k dt)."""
+    from 0 with phase phi0 + omega t_0 (up to the round-off of the phase, ~1e-16 rad): the
+    kernel's floor is at s(t_0 + k dt), not s(k dt)."""
     m = softdem.Material(**PAPER, restitution=0.5, friction=0.0)
     f, A, t0 = 50.0, 0.001, 0.0123
     out = []
