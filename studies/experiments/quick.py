@@ -9,6 +9,7 @@ residual, versions), ``kinetic.*`` and ``profiles.png``.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -21,6 +22,13 @@ from ..lab.measurement import run_profile
 from ..lab.storage import write_json, write_table
 
 __all__ = ["quick", "main"]
+
+
+def quick_closure():
+    """The quick study's closure set: ``dense`` with the exact phase-averaged floor flux (the
+    paper bed's A omega / sqrt(T0/m) ~ 1.7 is beyond the small-amplitude flux)."""
+    import kinetic
+    return dataclasses.replace(kinetic.get_closure("dense"), floor_flux="exact")
 
 
 def quick(out="studies_out/quick", engine="softdem", amplitude=0.001, frequency=100.0,
@@ -44,7 +52,7 @@ def quick(out="studies_out/quick", engine="softdem", amplitude=0.001, frequency=
     kin = None
     try:
         import kinetic
-        kin = kinetic.solve(**bed.kinetic_inputs(), closure="dense")
+        kin = kinetic.solve(**bed.kinetic_inputs(), closure=quick_closure())
         write_table(kin, out / "kinetic")
     except Exception as exc:  # the quick study still reports the particles' profile
         print(f"kinetic theory: {type(exc).__name__}: {exc}")
@@ -96,7 +104,7 @@ def main(argv=None) -> int:
           + ", ".join(f"{k} {float(v):.3g} J" for k, v in at["bulk"].items()))
     if kin is not None:
         st = kin.attrs["status"]
-        print(f"kinetic theory (closure 'dense'): {getattr(st, 'name', st)}: "
+        print(f"kinetic theory (closure 'dense', exact floor flux): {getattr(st, 'name', st)}: "
               f"{kin.attrs['message']}")
     files = sorted(f.name for f in Path(a.out).iterdir() if f.is_file())
     print(f"written to {a.out}/: {', '.join(files)}")
