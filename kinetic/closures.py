@@ -186,6 +186,7 @@ class Closure:
     knudsen: bool = False
     normal_stress: bool = False
     tangential_restitution: float | None = None
+    anisotropy: bool = False
     description: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -217,7 +218,7 @@ class Closure:
         elif math.isinf(fr):
             raise ValueError("friction=inf (every impact sticks) needs a "
                              "tangential_restitution (Walton's beta0)")
-        for name in ("knudsen", "normal_stress"):
+        for name in ("knudsen", "normal_stress", "anisotropy"):
             val = getattr(self, name)
             if not isinstance(val, (bool, np.bool_)):
                 raise ValueError(f"{name}={val!r} must be a bool")
@@ -250,6 +251,7 @@ class Closure:
                 "transport": self.transport.name.lower(), "friction": self.friction,
                 "knudsen": self.knudsen, "normal_stress": self.normal_stress,
                 "tangential_restitution": self.tangential_restitution,
+                "anisotropy": self.anisotropy,
                 "eta_c": self.eta_c, "eta_jam": self.eta_jam}
 
     # ---- restitution, transport coefficients (dimensionless)
@@ -336,7 +338,7 @@ class Closure:
 
     def _z0(self, e):
         """Kinetic part of ``Z = P_zz/(n T)``: 1, or ``1 + a`` with the normal stress."""
-        if self.normal_stress:
+        if self.normal_stress or self.anisotropy:
             return 1.0 + float(_gd.normal_stress_coefficient(self.effective_e(e)))
         return 1.0
 
@@ -442,6 +444,15 @@ CLOSURE_SETS["garzo_dufty_knudsen"] = Closure(
                 "theory, no fitted constant): mu weighted by the exobase factor "
                 "1 - exp(-1/Kn), and Grad's normal-stress excess P_zz = nT(Z + a) with the "
                 "floor flux at T_z = (1 + a) T")
+
+CLOSURE_SETS["garzo_dufty_anisotropic"] = Closure(
+    "garzo_dufty_anisotropic", "ma_ahmadi", "inelastic", "garzo_dufty", "exact",
+    transport="garzo_dufty", knudsen=True, anisotropy=True,
+    description="garzo_dufty_knudsen with two temperatures T_z, T_x: the Grad-closed moment "
+                "equations of the column for T_z/T and the traceless third moment "
+                "(hydrostatics with n T_z, anisotropic kinetic heat flux, collisional "
+                "relaxation at nu_eta), the floor's Q_xxz = 0 and the exact floor flux at "
+                "the floor's own T_z; no fitted constant")
 
 LIMIT_SETS: dict[str, Closure] = {
     "dilute": Closure("dilute", "one", "ideal", "lun", "small_amplitude", eta_jam=1.0,

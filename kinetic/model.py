@@ -11,6 +11,7 @@ from scipy.special import expit
 
 from .closures import (Closure, FloorFluxModel, _phase_average, eta_from_pressure,
                        floor_anisotropy_from_nu)
+from . import garzo_dufty as _gd
 from .inputs import Bed
 
 _SQRT_PI = math.sqrt(math.pi)
@@ -62,6 +63,25 @@ class _Model:
         self.gcoef = cl._gamma_coef(bed.e)
         self.kA0, self.kA1, self.kA2 = (_K0 * c for c in cl._kappa_coefs(bed.e))
         self.mu_coefs = cl._mu_coefs(bed.e)
+
+    ncomp = 3  # unknowns (u, v, zeta)
+    scaled = (1,)  # rows the solver sees divided by wref (the fluxes)
+
+    def local_y(self, s, y):
+        """:meth:`local` from the unknowns ``y`` (rows as in :meth:`rhs`)."""
+        return self.local(s, y[0])
+
+    def vertical_temperature_ratio(self, s, y):
+        """``T_z / T`` on the mesh: the bulk's ``1 + a`` (1 without the normal stress)."""
+        return np.full(np.shape(s), self.z0)
+
+    def floor_flux_y(self, ya, e_w=None):
+        """Dimensionless floor flux from the floor values ``ya`` of the unknowns."""
+        return self.floor_flux(float(self.local_y(np.zeros(1), ya[:, None])[2][0]), e_w)
+
+    def floor_anisotropy_y(self, ya):
+        """``T_z / T`` the floor flux is evaluated at, from the floor values ``ya``."""
+        return self.floor_anisotropy(float(self.local_y(np.zeros(1), ya[:, None])[2][0]))
 
     # -- local closures from (s, u)
     def local(self, s, u):
@@ -296,3 +316,178 @@ class _Model:
         h = self.local(s, u)[3]
         z = np.concatenate(([0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(s))))
         return np.vstack((u, y[1], z))
+
+
+class _AnisotropicModel(_Model):
+    r"""The bed with two temperatures, ``T_z`` (vertical) and ``T_x = T_y``, ``T = (T_z +
+    2 T_x)/3`` (closure option ``anisotropy``).  Unknowns ``(u, v, zeta, X, M)``: the three
+    of :class:`_Model`, the anisotropy ``X = T_z / T`` and the reduced traceless third
+    moment ``M = m3 h / (k T)``, ``m3 = Q_zzz - (6/5) q`` (``Q_zzz = m <c_z^3>`` n, the
+    vertical flux of ``m c_z^2``).
+
+    The moment equations of the steady column (no mean flow), the kinetic moments closed
+    by a Gaussian with the two temperatures (Grad, Commun. Pure Appl. Math. 2, 331 (1949),
+    anisotropic form), derived here:
+
+    - hydrostatics balances the vertical stress ``P_zz = n T (X + zc G)`` (kinetic part
+      ``n T_z``, collisional part as in the isotropic set);
+    - the ``c_z^3`` and ``c_x^2 c_z`` moments: with ``d(n T_z)/dz = -n m g`` the gravity
+      terms cancel and the fluxes are driven by gradients of the temperatures alone,
+      ``(n T_z/m) d(3 T_z + 2 T_x)/dz / 2 = -nu_q q`` and
+      ``(6/5)(n T_z/m) d(T_z - T_x)/dz = -nu_m m3``: so the heat flux is
+      ``q = -kappa_k X d[(3 + 2X) T/5]/dz - kappa_c dT/dz - mu dn/dz`` (``kappa_k`` the
+      kinetic part ``kappa0 (A0/g0 + A1 eta)``, the isotropic case ``X = 1`` is the
+      published law) and ``m3 = -(9/5)(n T X/(m nu_m)) d[(X - 1) T]/dz``, with
+      ``nu_m = (3/2) nu_eta``, the ratio of the relaxation rates of the traceless third
+      moment and the shear stress for Maxwell molecules (Truesdell & Muncaster,
+      "Fundamentals of Maxwell's kinetic theory", 1980; Struchtrup, "Macroscopic transport
+      equations for rarefied gas flows", 2005, ch. 3), a choice from theory;
+    - the traceless ``zz`` moment: ``d((8/15) q + m3)/dz = -nu_eta n T (X - 1)`` with the
+      shear-stress collision frequency ``nu_eta = g0 nu_eta*(e) nu0`` of
+      :func:`garzo_dufty.nu_eta_star`, ``nu0 = (16/5) n d^2 sqrt(pi T/m)``, and
+      ``dq/dz = -gamma``.  Where ``m3``'s gradient is negligible this is the local Grad
+      excess ``X = 1 + a`` of :func:`garzo_dufty.normal_stress_coefficient`.
+
+    Boundary conditions, both derived: the smooth floor changes only ``c_z``, so no flux of
+    ``m c_x^2`` crosses it, ``Q_xxz(0) = 0``, hence ``Q_zzz(0) = 2 q(0)`` and
+    ``m3(0) = (4/5) q(0)``; at the cut ``m3 = 0`` (no gas above).  The floor flux is the
+    exact phase average over a Maxwellian of the floor's own vertical temperature
+    ``X(0) T(0)`` (it depends on the vertical velocities only).  In the collisionless top
+    ``nu_eta -> 0`` and ``X`` freezes: the isothermal anisotropic atmosphere, an exact
+    collisionless steady state.  ``w = -d ln T/ds`` solves the linear relation of ``v`` to
+    ``(w, dX/ds)``; ``dX/ds = (X - 1) w - beta M``.
+    """
+
+    ncomp = 5
+    scaled = (1, 4)
+
+    def __init__(self, bed, cl, depth=None, drive_scale=1.0):
+        super().__init__(bed, cl, depth, drive_scale)
+        ee = cl.effective_e(bed.e)
+        nue = float(_gd.nu_eta_star(ee))
+        self.beta_c = (8.0 * _SQRT_PI / 3.0) * nue  # beta = beta_c g0 k~ / X
+        self.relax_c = 576.0 / (5.0 * math.pi * _SQRT_PI) * nue
+        self.X_bulk = self.z0  # the local (Grad) limit, used by the guesses
+
+    def local(self, s, u, X=None):
+        if X is None:
+            return super().local(s, u)
+        z0 = self.z0
+        self.z0 = X  # the kinetic part of Z is X here
+        try:
+            return super().local(s, u)
+        finally:
+            self.z0 = z0
+
+    def local_y(self, s, y):
+        return self.local(s, y[0], y[3])
+
+    def vertical_temperature_ratio(self, s, y):
+        return np.asarray(y[3], dtype=float)
+
+    def _terms(self, s, y):
+        u, X = y[0], y[3]
+        eta, eps, T, h, kt, ghk, D, lk, cm = self._local_memo(s, u, X)
+        g = self.cl._g0_and_slope(eta, eps)[0]
+        ka = self.kA0 / g + self.kA1 * eta  # kinetic part of k / sqrt(T)
+        kx = ka / kt
+        Z = h / T
+        Kw = kx * X * (3.0 + 2.0 * X) / 5.0 + (1.0 - kx)
+        Kx = 0.4 * X * kx - cm / Z
+        beta = self.beta_c * g * kt / X
+        relax = self.relax_c * eta * eta * g * (X - 1.0) * h * h / kt
+        return eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax
+
+    def _local_memo(self, s, u, X):
+        m = self._memo
+        if (m is not None and m[0].shape == s.shape and np.array_equal(m[1], u)
+                and np.array_equal(m[3], X) and np.array_equal(m[0], s)):
+            return m[2]
+        out = self.local(s, u, X)
+        self._memo = (s.copy(), u.copy(), out, X.copy())
+        return out
+
+    def _w_and_dX(self, y, t):
+        eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax = t
+        v, X, M = y[1], y[3], y[4]
+        w = (v - cm - Kx * beta * M) / (Kw - Kx * (X - 1.0) - cm)
+        return w, (X - 1.0) * w - beta * M
+
+    def rhs(self, s, y):
+        y = y.copy()
+        y[1] *= self.wref
+        y[4] *= self.wref
+        t = self._terms(s, y)
+        eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax = t
+        w, dX = self._w_and_dX(y, t)
+        du = (w - 1.0 - dX / Z) / D
+        common = 1.5 * w - 1.0 - eps * du * (1.0 + lk)
+        dv = -ghk + y[1] * common
+        dM = (8.0 / 15.0) * ghk - relax + y[4] * common
+        return np.vstack((du, dv / self.wref, h, dX, dM / self.wref))
+
+    def floor_anisotropy(self, T0, e_w=None):
+        return self.X_bulk
+
+    def floor_flux_y(self, ya, e_w=None):
+        T0 = float(self.local_y(np.zeros(1), ya[:, None])[2][0])
+        return self.floor_flux(T0 * float(ya[3]), e_w)
+
+    def floor_anisotropy_y(self, ya):
+        return float(ya[3])
+
+    def _floor_flux(self, Tz, ew):
+        """Exact flux at the floor's vertical temperature ``Tz`` (the argument here)."""
+        if not (math.isfinite(Tz) and Tz > 0.0):
+            return float("nan")
+        sig = math.sqrt(Tz)
+        return self.Nh * sig * float(_phase_average(self.Awh / sig, ew))
+
+    def bc(self, ya, yb):
+        key = (float(ya[0]), float(ya[3]))
+        if self._bc_memo[0] != key:
+            eta, eps, T, h, kt, *_ = self.local(np.zeros(1), ya[:1], ya[3:4])
+            T0 = T[0]
+            self._bc_memo = (key, self.floor_flux(T0 * ya[3]) * h[0] / (kt[0] * T0 ** 1.5))
+        vb = self._bc_memo[1] / self.wref
+        return np.array([ya[1] - vb, yb[1], ya[2], ya[4] - 0.8 * ya[1], yb[4]])
+
+    def flux(self, s, y):
+        eta, eps, T, h, kt, *_ = self.local_y(s, y)
+        return y[1] * kt * T ** 1.5 / h
+
+    def flux_parts(self, s, y):
+        t = self._terms(s, y)
+        eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax = t
+        w, dX = self._w_and_dX(y, t)
+        scale = kt * T ** 1.5 / h
+        q = y[1] * scale
+        qn = -cm * (w - 1.0 - dX / Z) * scale  # -mu dn/dz
+        return q, q - qn, qn
+
+    def _extend(self, s, y3):
+        """(u, v, zeta) -> (u, v, zeta, X, M) at the local Grad limit, M = (4/5) v."""
+        return np.vstack((y3, np.full_like(s, self.X_bulk), 0.8 * y3[1]))
+
+    def guess(self, s):
+        return self._extend(s, super().guess(s))
+
+    def guess_quasi_steady(self, s):
+        y = super().guess_quasi_steady(s)
+        return None if y is None else self._extend(s, y)
+
+    def map_guess(self, other, s, y):
+        T = other.local_y(s, y)[2]
+        X = y[3] if y.shape[0] == 5 else np.full_like(s, self.X_bulk)
+        u = self.u_isothermal(s, T)  # at the bulk's X: a guess
+        h = self.local(s, u, X)[3]
+        z = np.concatenate(([0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(s))))
+        M = y[4] if y.shape[0] == 5 else 0.8 * y[1]
+        return np.vstack((u, y[1], z, X, M))
+
+
+def make_model(bed: Bed, cl: Closure, depth: float | None = None,
+               drive_scale: float = 1.0) -> _Model:
+    """The model of ``bed`` with closure ``cl``: two temperatures with ``cl.anisotropy``."""
+    cls = _AnisotropicModel if cl.anisotropy else _Model
+    return cls(bed, cl, depth, drive_scale)

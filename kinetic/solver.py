@@ -52,12 +52,12 @@ from scipy.interpolate import CubicHermiteSpline
 from .closures import FloorFluxModel, PressureModel, get_closure
 from .inputs import (Bed, KineticError, NoSteadyStateError, Options, PlugError, Solution,
                      SolverError, Status)
-from .model import _Model
+from .model import _Model, make_model
 
 __all__ = ["Status", "Bed", "Options", "Solution", "solve", "profile_at", "raise_for_status",
            "KineticError", "NoSteadyStateError", "PlugError", "SolverError", "COLUMNS"]
 
-COLUMNS = ["z", "x", "n", "eta", "T", "P", "J", "gamma", "q", "q_T", "q_n"]
+COLUMNS = ["z", "x", "n", "eta", "T", "P", "J", "gamma", "q", "q_T", "q_n", "T_z"]
 
 
 # ------------------------------------------------------------------ solving
@@ -91,27 +91,28 @@ def _bvp(model, s, y, opts):
     wmax = float(np.max(np.abs(y[1])))
     model.wref = wref = min(1.0, wmax) if wmax > 1e-8 else 1.0
     ys = y.copy()
-    ys[1] /= wref
+    rows = list(model.scaled)
+    ys[rows] /= wref
     with np.errstate(all="ignore"):
         sol = solve_bvp(model.rhs, model.bc, s, ys, tol=opts.tol, bc_tol=opts.bc_tol,
                         max_nodes=opts.max_nodes)
-    sol.y[1] *= wref
-    sol.yp[1] *= wref
-    sol.sol.c[..., 1] *= wref  # PPoly coefficients: (4, intervals, components)
+    sol.y[rows] *= wref
+    sol.yp[rows] *= wref
+    sol.sol.c[..., rows] *= wref  # PPoly coefficients: (4, intervals, components)
     return sol
 
 
 def _solve_core(bed, cl, opts, guess=None):
     """Solve one bed.  Returns (model, sol, info); sol may be unconverged."""
     S = -math.log(opts.delta)
-    model = _Model(bed, cl)
+    model = make_model(bed, cl)
     info = {"continuation_steps": 0, "attempts": 0, "guess": "isothermal"}
     if guess is not None:
         gsol = guess
         if abs(gsol.s[-1] - S) < 1e-12:
             s, gy = _remesh(gsol, 4 * opts.n_initial)
             same = gsol.bed.depth == bed.depth and gsol.closure == cl
-            other = _Model(gsol.bed, gsol.closure)
+            other = make_model(gsol.bed, gsol.closure)
             y = gy if same else model.map_guess(other, s, gy)
             sol = _bvp(model, s, y, opts)
             info["attempts"] += 1
@@ -144,7 +145,7 @@ def _solve_core(bed, cl, opts, guess=None):
     start = min(0.25 * target, 0.5)
     nstep = max(2, int(math.ceil(math.log(target / start) / math.log(1.5))))
     depths = np.geomspace(start, target, nstep + 1)
-    cur = _Model(bed, cl, depth=depths[0])
+    cur = make_model(bed, cl, depth=depths[0])
     sc = _bvp(cur, s, cur.guess(s), opts)
     info["attempts"] += 1
     if sc.status != 0:
@@ -153,7 +154,7 @@ def _solve_core(bed, cl, opts, guess=None):
     for dep in depths[1:]:
         for trial in (dep, None):
             step_to = dep if trial is not None else math.sqrt(cur.Nh * dep)
-            nxt = _Model(bed, cl, depth=step_to)
+            nxt = make_model(bed, cl, depth=step_to)
             sm, ym = _remesh(sc, 4 * opts.n_initial)
             sn = _bvp(nxt, sm, nxt.map_guess(cur, sm, ym), opts)
             info["attempts"] += 1
@@ -165,7 +166,7 @@ def _solve_core(bed, cl, opts, guess=None):
         cur, sc = nxt, sn
         info["continuation_steps"] += 1
         if cur.Nh < dep:  # took a half step: finish this one
-            nxt = _Model(bed, cl, depth=dep)
+            nxt = make_model(bed, cl, depth=dep)
             sm, ym = _remesh(sc, 4 * opts.n_initial)
             sn = _bvp(nxt, sm, nxt.map_guess(cur, sm, ym), opts)
             info["attempts"] += 1
@@ -193,7 +194,7 @@ def _integrals(model, sol):
     pts, wts = pts.ravel(), wts.ravel()
     y = sol.sol(pts)
     dz = sol.sol(pts, 1)[2]
-    eta, eps, T, h, kt, ghk, D, lk, cm = model.local(pts, y[0])
+    eta, eps, T, h, kt, ghk, D, lk, cm = model.local_y(pts, y)
     gam = ghk * kt * T ** 1.5 / (h * h)
     nh = (6.0 / math.pi) * eta
     return float(np.sum(wts * nh * dz)), float(np.sum(wts * gam * dz))
@@ -204,11 +205,10 @@ def _checks(model, sol, opts):
     mass, diss = _integrals(model, sol)
     J = model.flux(sol.x, sol.y)
     y0 = sol.y[:, 0]
-    T0 = float(model.local(np.zeros(1), y0[:1])[2][0])
-    jb = model.floor_flux(T0)
+    jb = model.floor_flux_y(y0)
     above = model.Nh * math.exp(-S)  # particles above the cut: P(cut) / (m g)
     # relative to the floor flux, or to its gross gain when gain and loss cancel (e = 1)
-    ref = max(abs(jb), abs(model.floor_flux(T0, e_w=1.0)))
+    ref = max(abs(jb), abs(model.floor_flux_y(y0, e_w=1.0)))
     return {
         "energy": abs(diss - (J[0] - J[-1])) / ref,  # int gamma dz vs J(0) - J(top)
         "energy_floor": abs(diss - jb) / ref,  # int gamma dz vs J_bottom(T0)
@@ -264,7 +264,7 @@ def _table(model, sol, bed):
 
 def _frame(model, s, y, bed):
     d, m, g = bed.d, bed.m, bed.g
-    eta, eps, T, h, kt, ghk, D, lk, cm = model.local(s, y[0])
+    eta, eps, T, h, kt, ghk, D, lk, cm = model.local_y(s, y)
     Js = m * g ** 1.5 * d ** -1.5
     J, qT, qn = model.flux_parts(s, y)
     gam = ghk * kt * T ** 1.5 / (h * h)
@@ -280,6 +280,7 @@ def _frame(model, s, y, bed):
         "q": J * Js,
         "q_T": qT * Js,
         "q_n": qn * Js,
+        "T_z": model.vertical_temperature_ratio(s, y) * T * m * g * d,
     })
     return df
 
@@ -445,7 +446,7 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
     if notes:
         msg += "; note: " + "; ".join(notes)
     attrs.update(nu0=nu0, notes=notes,
-        floor_anisotropy=float(model.floor_anisotropy(T[0] / (bed.m * bed.g * bed.d)))
+        floor_anisotropy=float(model.floor_anisotropy_y(sol.y[:, 0]))
         if T[0] > 0 and math.isfinite(T[0]) else float("nan"),
         status=status, success=status is Status.CONVERGED, converged=bool(converged),
         message=msg, residuals=res, nodes=int(len(sol.x)), plug=plug,
@@ -497,6 +498,6 @@ def profile_at(df, x) -> pd.DataFrame:
     s = -np.log1p(-x)
     if np.any(s < 0) or np.any(s > sol.s[-1] * (1 + 1e-12)):
         raise ValueError(f"x must lie in [0, {-math.expm1(-sol.s[-1]):.8g}]")
-    model = _Model(sol.bed, sol.closure)
+    model = make_model(sol.bed, sol.closure)
     spl = CubicHermiteSpline(sol.s, sol.y, sol.yp, axis=1)
     return _frame(model, s, spl(s), sol.bed)

@@ -203,7 +203,7 @@ def test_eta_inversion_limits_and_vectorised():
 
 def test_closure_sets_and_coercion():
     assert set(kinetic.CLOSURE_SETS) == {"paper", "dense", "lun", "torquato", "garzo_dufty",
-                                         "garzo_dufty_knudsen"}
+                                         "garzo_dufty_knudsen", "garzo_dufty_anisotropic"}
     assert kinetic.get_closure("dilute") is kinetic.LIMIT_SETS["dilute"]
     p = kinetic.get_closure("paper")
     assert (p.g0, p.pressure, p.dissipation, p.floor_flux) == (
