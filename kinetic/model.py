@@ -337,11 +337,17 @@ class _AnisotropicModel(_Model):
       ``(6/5)(n T_z/m) d(T_z - T_x)/dz = -nu_m m3``: so the heat flux is
       ``q = -kappa_k X d[(3 + 2X) T/5]/dz - kappa_c dT/dz - mu dn/dz`` (``kappa_k`` the
       kinetic part ``kappa0 (A0/g0 + A1 eta)``, the isotropic case ``X = 1`` is the
-      published law) and ``m3 = -(9/5)(n T X/(m nu_m)) d[(X - 1) T]/dz``, with
-      ``nu_m = (3/2) nu_eta``, the ratio of the relaxation rates of the traceless third
-      moment and the shear stress for Maxwell molecules (Truesdell & Muncaster,
-      "Fundamentals of Maxwell's kinetic theory", 1980; Struchtrup, "Macroscopic transport
-      equations for rarefied gas flows", 2005, ch. 3), a choice from theory;
+      published law) and ``m3 = -(9/5)(n T X/(m nu_m)) d[(X - 1) T]/dz`` (the linear,
+      gravity-free form is the third moment of Struchtrup & Torrilhon's regularised
+      13-moment equations, Phys. Fluids 15, 2668 (2003)), with ``nu_m = (3/2) nu_eta``,
+      the ratio of the relaxation rates of the traceless third moment and the shear stress
+      for Maxwell molecules (Truesdell & Muncaster, "Fundamentals of Maxwell's kinetic
+      theory", 1980), a choice from theory.  In a dense gas collisional transfer carries
+      this flux too; it is taken enhanced as the heat flux is, by ``kappa / kappa_k``
+      (``kappa_k = kappa0 A0/g0`` the purely kinetic conductivity), an assumption by
+      analogy with Enskog's transport coefficients (with the kinetic law alone the floor
+      layer of a dense bed reaches ``X > 3``, i.e. ``T_x < 0``: the anisotropy cannot
+      diffuse away fast enough);
     - the traceless ``zz`` moment: ``d((8/15) q + m3)/dz = -nu_eta n T (X - 1)`` with the
       shear-stress collision frequency ``nu_eta = g0 nu_eta*(e) nu0`` of
       :func:`garzo_dufty.nu_eta_star`, ``nu0 = (16/5) n d^2 sqrt(pi T/m)``, and
@@ -365,7 +371,9 @@ class _AnisotropicModel(_Model):
         super().__init__(bed, cl, depth, drive_scale)
         ee = cl.effective_e(bed.e)
         nue = float(_gd.nu_eta_star(ee))
-        self.beta_c = (8.0 * _SQRT_PI / 3.0) * nue  # beta = beta_c g0 k~ / X
+        # dX/ds = (X - 1) w - beta M, beta = (5/9) nu_m k/(n sqrt(T) X) / (k/k_kin), the
+        # kinetic m3 law times the Enskog factor k/k_kin; k_kin/sqrt(T) = kA0/g0
+        self.beta_c = (8.0 * _SQRT_PI / 3.0) * nue * self.kA0
         self.relax_c = 576.0 / (5.0 * math.pi * _SQRT_PI) * nue
         self.X_bulk = self.z0  # the local (Grad) limit, used by the guesses
 
@@ -394,7 +402,7 @@ class _AnisotropicModel(_Model):
         Z = h / T
         Kw = kx * X * (3.0 + 2.0 * X) / 5.0 + (1.0 - kx)
         Kx = 0.4 * X * kx - cm / Z
-        beta = self.beta_c * g * kt / X
+        beta = self.beta_c / X
         relax = self.relax_c * eta * eta * g * (X - 1.0) * h * h / kt
         return eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax
 
