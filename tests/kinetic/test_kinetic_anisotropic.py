@@ -1,0 +1,150 @@
+"""The two-temperature bed (closure option ``anisotropy``, set ``garzo_dufty_anisotropic``):
+its right-hand side against the isotropic model it extends, its local limit against Grad's
+normal-stress excess, the moment laws it is built from re-evaluated independently, and the
+solved bed's boundary conditions and elastic limit."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import kinetic
+from kinetic import garzo_dufty as gd
+from kinetic.model import _AnisotropicModel, _Model, make_model
+
+D, M = 0.012, 9.048e-4
+ANISO = kinetic.get_closure("garzo_dufty_anisotropic")
+
+
+def _bed(e=0.8, layers=2.0):
+    return kinetic.Bed.from_inputs(N_A=layers / D ** 2, d=D, m=M, e=e, A=1e-3, f=50.0)
+
+
+def _state(seed=0, n=40):
+    rng = np.random.default_rng(seed)
+    s = np.sort(rng.uniform(0.0, 12.0, n))
+    u = rng.uniform(-8.0, 3.0, n)  # eta from 2e-4 to 0.61
+    v = rng.uniform(-0.5, 2.0, n)
+    X = rng.uniform(0.6, 2.5, n)
+    Mm = rng.uniform(-1.0, 1.0, n)
+    return s, u, v, X, Mm
+
+
+def test_the_set_and_its_option():
+    assert make_model(_bed(), ANISO).__class__ is _AnisotropicModel
+    assert make_model(_bed(), kinetic.get_closure("garzo_dufty_knudsen")).__class__ is _Model
+    assert ANISO.anisotropy and ANISO.knudsen and not ANISO.normal_stress
+    with pytest.raises(ValueError, match="anisotropy"):
+        replace(ANISO, anisotropy="yes")
+
+
+@pytest.mark.parametrize("e", [0.5, 0.8, 0.95])
+def test_isotropic_state_is_the_isotropic_model(e):
+    """At X = 1, m3 = 0 the (u, v, zeta) equations are those of the one-temperature model
+    without the normal stress, term for term (X enters only through T_z - T): equal to
+    round-off."""
+    bed = _bed(e)
+    ma = make_model(bed, ANISO)
+    mi = _Model(bed, replace(ANISO, anisotropy=False, normal_stress=False))
+    s, u, v, _, _ = _state()
+    y5 = np.vstack((u, v, np.zeros_like(s), np.ones_like(s), np.zeros_like(s)))
+    ya, yi = ma.rhs(s, y5), mi.rhs(s, y5[:3])
+    np.testing.assert_allclose(ya[:3], yi, rtol=1e-12, atol=1e-14)
+    # and the floor condition: the exact flux at T_z = T
+    ya0 = y5[:, 0].copy()
+    ya0[0] = -1.0
+    assert ma.floor_flux_y(ya0) == pytest.approx(mi.floor_flux_y(ya0[:3]), rel=1e-13)
+
+
+@pytest.mark.parametrize("e", [0.5, 0.8, 0.95, 1.0])
+def test_local_limit_is_grads_normal_stress(e):
+    """Where m3 does not vary, d m3/dz = 0 means X = 1 + a with Grad's
+    a = (4/5) zeta*/nu_eta* (garzo_dufty.normal_stress_coefficient): the source of M vanishes
+    there, for every packing (both rates carry the same g0); relative 1e-12 (round-off)."""
+    bed = _bed(e)
+    ma = make_model(bed, ANISO)
+    a = float(gd.normal_stress_coefficient(e))
+    s, u, v, _, _ = _state(1)
+    y = np.vstack((u, v, np.zeros_like(s), np.full_like(s, 1.0 + a), np.zeros_like(s)))
+    dM = ma.rhs(s, y)[4]
+    ghk = ma.local(s, u, y[3])[5]
+    assert np.all(np.abs(dM) <= 1e-12 * np.maximum((8 / 15) * ghk, 1e-300))
+    if e == 1.0:
+        assert a == 0.0 and float(gd.nu_eta_star(1.0)) == 1.0  # elastic Chapman-Enskog
+
+
+@pytest.mark.parametrize("e", [0.5, 0.8, 0.95, 1.0])
+def test_moment_laws_independently(e):
+    """The model's w, dX/ds, du/ds re-inserted into the laws it is built from, each written
+    here from its printed form in the model's units (d = m = g = 1): the equation of state
+    P_zz = n T (X + 2(1+e) eta g0), the heat flux
+    q = -kappa_k X d[(3+2X)T/5]/dz - kappa_c dT/dz - mu dn/dz, the third moment
+    m3 = -(9/5)(n T X/nu_m)(kappa/kappa_k) d[(X-1)T]/dz with nu_m = (3/2) g0 nu_eta* nu0,
+    nu0 = (16/5) n sqrt(pi T), and the relaxation nu_eta n T (X - 1).  Relative 1e-10: the
+    two evaluations differ only by round-off."""
+    bed = _bed(e)
+    ma = make_model(bed, ANISO)
+    s, u, v, X, Mm = _state(2)
+    y = np.vstack((u, v, np.zeros_like(s), X, Mm))
+    t = ma._terms(s, y)
+    eta, eps, T, h, kt, ghk, D_, lk, cm = t[:9]
+    w, dX = ma._w_and_dX(y, t)
+    du = ma.rhs(s, y)[0]
+    g = kinetic.get_closure(ANISO).g0_of(eta)
+    n = 6 / math.pi * eta
+    P = ma.Nh * np.exp(-s)
+    np.testing.assert_allclose(P, n * T * (X + 2 * (1 + e) * eta * g), rtol=1e-10)
+    dTdz, dXdz, dndz = -w * T / h, dX / h, n * eps * du / h
+    sq = np.sqrt(T)
+    k_kin0 = ma.kA0 / g * sq
+    k_k = (ma.kA0 / g + ma.kA1 * eta) * sq
+    k_c = ma.kA2 * eta * eta * g * sq
+    mun = cm * kt * sq * T * D_ / eps  # cm = (mu n / (k T)) eps / D, k = kt sqrt(T)
+    q = v * kt * T ** 1.5 / h
+    q_law = (-k_k * X * ((3 + 2 * X) / 5 * dTdz + 2 * T / 5 * dXdz) - k_c * dTdz
+             - mun / n * dndz)
+    np.testing.assert_allclose(q, q_law, rtol=1e-10, atol=1e-12 * np.max(np.abs(q)))
+    nu0 = 16 / 5 * n * np.sqrt(math.pi * T)
+    nu_eta = g * float(gd.nu_eta_star(e)) * nu0
+    m3 = Mm * kt * T ** 1.5 / h
+    m3_law = (-(9 / 5) * n * T * X / (1.5 * nu_eta) * (kt * sq / k_kin0)
+              * ((X - 1) * dTdz + T * dXdz))
+    np.testing.assert_allclose(m3, m3_law, rtol=1e-10, atol=1e-12 * np.max(np.abs(m3)))
+    relax = t[13] * kt * T ** 1.5 / h ** 2
+    np.testing.assert_allclose(relax, nu_eta * n * T * (X - 1), rtol=1e-10,
+                               atol=1e-300)
+
+
+@pytest.fixture(scope="module")
+def one_layer():
+    bed = dict(N_A=1 / D ** 2, d=D, m=M, A=1e-3, f=50.0)
+    return {e: kinetic.solve(**bed, e=e, closure=ANISO) for e in (0.8, 0.99, 0.999)}
+
+
+def test_solved_bed_meets_its_boundary_conditions(one_layer):
+    """Converged one-layer bed at e = 0.8: m3(0) = (4/5) q(0) (the floor keeps c_x, so
+    Q_xxz(0) = 0) and m3 = 0 at the cut to the solver's bc_tol; the floor flux is evaluated
+    at the floor's own T_z (attrs floor_anisotropy = T_z/T of the first row); T_x >= 0
+    everywhere (the anisotropic Gaussian exists); the post-solve balances hold to
+    check_tol."""
+    df = one_layer[0.8]
+    assert df.attrs["status"] is kinetic.Status.CONVERGED
+    sol = df.attrs["solution"]
+    y0, yS = sol.y[:, 0], sol.y[:, -1]
+    assert y0[4] == pytest.approx(0.8 * y0[1], rel=1e-6)
+    assert abs(yS[4]) <= 1e-6 * abs(y0[4])
+    X = (df["T_z"] / df["T"]).to_numpy()
+    assert df.attrs["floor_anisotropy"] == pytest.approx(X[0], rel=1e-12)
+    assert np.all(X < 3.0) and np.all(X > 1.0)
+    res = df.attrs["residuals"]
+    assert res["energy"] < 1e-6 and res["mass"] < 1e-6
+
+
+def test_anisotropy_vanishes_linearly_in_the_elastic_limit(one_layer):
+    """All anisotropy is made by dissipation (Grad's a and the floor's power, which balances
+    it, are both O(1 - e)): max(X - 1) falls tenfold from e = 0.99 to 0.999, within 10%
+    (the O((1 - e)^2) part)."""
+    dev = {e: float((one_layer[e]["T_z"] / one_layer[e]["T"] - 1).abs().max())
+           for e in (0.99, 0.999)}
+    assert dev[0.99] / dev[0.999] == pytest.approx(10.0, rel=0.1)
