@@ -1,4 +1,4 @@
-"""garzo_dufty (as published) and garzo_dufty_knudsen against the event-driven hard-sphere
+"""garzo_dufty (as published), garzo_dufty_knudsen and garzo_dufty_anisotropic against the event-driven hard-sphere
 references of issue 15 (slow).
 
 The references are ed_bed's profiles of the paper's spheres (d = 12 mm, rho = 1000, box
@@ -103,5 +103,33 @@ def test_garzo_dufty_knudsen_within_the_issue_tolerances(case):
 @pytest.mark.parametrize("case", _cases(KNUDSEN_WORSE))
 def test_garzo_dufty_knudsen_better_than_lun(case):
     eT, en = _errors(case, "garzo_dufty_knudsen")
+    lT, ln = _errors(case, "lun")
+    assert eT <= lT + SE and en <= ln + SE
+
+
+# garzo_dufty_anisotropic (two temperatures): 0.040/0.070 0.018/0.071 0.066/0.093 0.036/0.108
+# 0.111/0.110 0.083/0.169
+ANISO_MISSES = {
+    "e0.80_L1": "T 0.111: the exobase-weighted mu still lifts T 15% in the rarefied top, "
+                "where ED is isothermal",
+    "e0.80_L2": "n 0.169: ED's hard-wall contact layer (n 4.1-4.6e5 in the lowest 6 mm, a "
+                "local theory 3.5e5); n averaged over one diameter 0.097",
+}
+ANISO_WORSE = {
+    "e0.95_L1": "T 0.040 against lun's 0.025: the weighted mu flattens T (ED falls 8% over "
+                "the bed, the set 1%)",
+    "e0.80_L1": "T 0.111 against lun's 0.096: the rarefied top (as above)",
+}
+
+
+@pytest.mark.parametrize("case", _cases(ANISO_MISSES))
+def test_garzo_dufty_anisotropic_within_the_issue_tolerances(case):
+    eT, en = _errors(case, "garzo_dufty_anisotropic")
+    assert eT < 0.10 and en < 0.15
+
+
+@pytest.mark.parametrize("case", _cases(ANISO_WORSE))
+def test_garzo_dufty_anisotropic_better_than_lun(case):
+    eT, en = _errors(case, "garzo_dufty_anisotropic")
     lT, ln = _errors(case, "lun")
     assert eT <= lT + SE and en <= ln + SE

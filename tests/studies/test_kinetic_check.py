@@ -169,7 +169,9 @@ def _has_closure(name):
 # short version of tests/kinetic/test_kinetic_vs_ed.py (slow, which also tests "better than
 # lun" and records every miss): the published set meets it where the bed's top is not a
 # Knudsen gas heated by the Navier-Stokes mu term; the set with mu weighted by the exobase
-# factor everywhere but at e 0.8 / 2 layers (anisotropic bulk, wall contact layer).
+# factor everywhere but at e 0.8 / 2 layers (anisotropic bulk, wall contact layer); the
+# two-temperature set everywhere but at e 0.8 (1 layer: T in the rarefied top; 2 layers: n
+# in the floor's contact layer).
 ISSUE_15 = {
     "garzo_dufty": {"e0.95_L1": None, "e0.95_L2": None, "e0.90_L2": None,
                     "e0.90_L1": "T 0.141: the Navier-Stokes mu heats the rarefied top",
@@ -179,6 +181,12 @@ ISSUE_15 = {
                             "e0.90_L2": None, "e0.80_L1": None,
                             "e0.80_L2": "T 0.186, n 0.178: bulk anisotropy (ED T_z/T 1.15-1.2), "
                                         "the hard-wall contact layer at the floor"},
+    "garzo_dufty_anisotropic": {"e0.95_L1": None, "e0.95_L2": None, "e0.90_L1": None,
+                                "e0.90_L2": None,
+                                "e0.80_L1": "T 0.111: the weighted mu lifts T 15% in the "
+                                            "rarefied top (ED isothermal there)",
+                                "e0.80_L2": "n 0.169: ED's hard-wall contact layer at the floor "
+                                            "(n averaged over one diameter: 0.097)"},
 }
 
 
