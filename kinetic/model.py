@@ -65,6 +65,7 @@ class _Model:
         self.mu_coefs = cl._mu_coefs(bed.e)
 
     ncomp = 3  # unknowns (u, v, zeta)
+    floor_mesh_share = 1.0 / 3.0  # geometric nodes at the floor in the initial mesh, per node
     scaled = (1,)  # rows the solver sees divided by wref (the fluxes)
 
     def local_y(self, s, y):
@@ -85,26 +86,39 @@ class _Model:
 
     # -- local closures from (s, u)
     def local(self, s, u):
+        return self._local_at(self._u_parts(s, u), self.z0)
+
+    def _u_parts(self, s, u):
+        """The parts of :meth:`local` that depend on (s, u) only, not on the kinetic ``z0``."""
         eps = expit(-u)
         eta = self.emax * expit(u)  # (not emax (1 - eps): keeps eta ~ 1e-300 at the top)
         g, dlg = self.cl._g0_and_slope(eta, eps)
         G = eta * g
         L = eta * dlg
-        Z = self.z0 + self.zc * G
-        D = eps * (1.0 + self.zc * G * (1.0 + L) / Z)  # d ln(eta Z)/du > 0
         h = (math.pi / 6.0) * self.Nh * np.exp(-s) / eta  # dzeta/ds
-        T = h / Z
         ig = 1.0 / g
         kt = self.kA2 * eta * G + self.kA1 * eta + self.kA0 * ig  # k / sqrt(T)
         lk = (self.kA2 * eta * G * (2.0 + L) + self.kA1 * eta - self.kA0 * L * ig) / kt
         # gamma h^2 / (k T), with the powers of T cancelled (no under/overflow)
         ghk = (self.gcoef * 6.0 / math.pi) * eta * G * h * h / kt
-        # mu n / (k T) times d ln eta / d ln T at fixed s: the share of the heat flux that
-        # the density gradient carries, v = w - cm (w - 1)
         if self.mu_coefs is not None:
             P, Q, R, S, b, nu = self.mu_coefs
             mus = ((P + Q * G) * (1.0 + L) + R + S * G * (1.0 + 0.5 * L)) * (1.0 + b * G)
-            cm = (_K0 / nu) * mus * ig * eps / (kt * D)
+            mus = (_K0 / nu) * mus * ig * eps / kt
+        else:
+            mus = None
+        return eta, eps, g, G, L, h, kt, lk, ghk, mus
+
+    def _local_at(self, parts, z0):
+        """:meth:`local` from :meth:`_u_parts` and the kinetic part ``z0`` of ``Z``."""
+        eta, eps, g, G, L, h, kt, lk, ghk, mus = parts
+        Z = z0 + self.zc * G
+        D = eps * (1.0 + self.zc * G * (1.0 + L) / Z)  # d ln(eta Z)/du > 0
+        T = h / Z
+        # mu n / (k T) times d ln eta / d ln T at fixed s: the share of the heat flux that
+        # the density gradient carries, v = w - cm (w - 1)
+        if mus is not None:
+            cm = mus / D
             if self.cl.knudsen:
                 # 1/Kn = barometric height / mean free path = sqrt(2) pi n g0 T = 6 sqrt(2) G T
                 cm *= -np.expm1((-6.0 * math.sqrt(2.0)) * G * T)
@@ -118,6 +132,7 @@ class _Model:
         return ghk * kt * T / (h * h)
 
     wref = 1.0  # the solver sees w / wref, so that its tolerance is relative in w
+    rhs_jac = None  # solve_bvp estimates the Jacobian by forward differences
 
     @staticmethod
     def w_of_v(v, cm):
@@ -366,6 +381,9 @@ class _AnisotropicModel(_Model):
 
     ncomp = 5
     scaled = (1, 4)
+    # the floor's Knudsen layer of X is thin: nodes there from the start save solve_bvp two
+    # refinement sweeps (plug bed 49 -> 38 ms)
+    floor_mesh_share = 4.0 / 3.0
 
     def __init__(self, bed, cl, depth=None, drive_scale=1.0):
         super().__init__(bed, cl, depth, drive_scale)
@@ -378,14 +396,18 @@ class _AnisotropicModel(_Model):
         self.X_bulk = self.z0  # the local (Grad) limit, used by the guesses
 
     def local(self, s, u, X=None):
-        if X is None:
-            return super().local(s, u)
-        z0 = self.z0
-        self.z0 = X  # the kinetic part of Z is X here
-        try:
-            return super().local(s, u)
-        finally:
-            self.z0 = z0
+        return self._local_at(self._u_parts(s, u), self.z0 if X is None else X)
+
+    _u_memo = None  # (s, u, _u_parts) of the last _terms call
+
+    def _u_parts_memo(self, s, u):
+        m = self._u_memo
+        if (m is not None and m[0].shape == s.shape and np.array_equal(m[1], u)
+                and np.array_equal(m[0], s)):
+            return m[2]
+        out = self._u_parts(s, u)
+        self._u_memo = (s.copy(), u.copy(), out)
+        return out
 
     def local_y(self, s, y):
         return self.local(s, y[0], y[3])
@@ -393,10 +415,25 @@ class _AnisotropicModel(_Model):
     def vertical_temperature_ratio(self, s, y):
         return np.asarray(y[3], dtype=float)
 
+    _terms_memo = None  # (s, u, X, terms) of the last call
+
     def _terms(self, s, y):
+        """local(s, u, X) and the anisotropic coefficients, reused when called again at the
+        same (s, u, X): solve_bvp's finite-difference Jacobian perturbs v, zeta and M, which
+        these do not depend on."""
         u, X = y[0], y[3]
-        eta, eps, T, h, kt, ghk, D, lk, cm = self._local_memo(s, u, X)
-        g = self.cl._g0_and_slope(eta, eps)[0]
+        m = self._terms_memo
+        if (m is not None and m[0].shape == s.shape and np.array_equal(m[1], u)
+                and np.array_equal(m[2], X) and np.array_equal(m[0], s)):
+            return m[3]
+        out = self._terms_of(s, u, X)
+        self._terms_memo = (s.copy(), u.copy(), X.copy(), out)
+        return out
+
+    def _terms_of(self, s, u, X):
+        parts = self._u_parts_memo(s, u)  # the Jacobian's X perturbation keeps u
+        g = parts[2]
+        eta, eps, T, h, kt, ghk, D, lk, cm = self._local_at(parts, X)
         ka = self.kA0 / g + self.kA1 * eta  # kinetic part of k / sqrt(T)
         kx = ka / kt
         Z = h / T
@@ -405,15 +442,6 @@ class _AnisotropicModel(_Model):
         beta = self.beta_c / X
         relax = self.relax_c * eta * eta * g * (X - 1.0) * h * h / kt
         return eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax
-
-    def _local_memo(self, s, u, X):
-        m = self._memo
-        if (m is not None and m[0].shape == s.shape and np.array_equal(m[1], u)
-                and np.array_equal(m[3], X) and np.array_equal(m[0], s)):
-            return m[2]
-        out = self.local(s, u, X)
-        self._memo = (s.copy(), u.copy(), out, X.copy())
-        return out
 
     def _w_and_dX(self, y, t):
         eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax = t
@@ -433,6 +461,39 @@ class _AnisotropicModel(_Model):
         dv = -ghk + y[1] * common
         dM = (8.0 / 15.0) * ghk - relax + y[4] * common
         return np.vstack((du, dv / self.wref, h, dX, dM / self.wref))
+
+    def rhs_jac(self, s, y):
+        """d rhs / d y (solve_bvp's ``fun_jac``): the columns of v and M analytically (the
+        right-hand side is bilinear in them at fixed u, X), that of zeta zero, those of u
+        and X by forward differences with solve_bvp's own step."""
+        f0 = self.rhs(s, y)
+        n, m = y.shape
+        jac = np.zeros((n, n, m))
+        for j in (0, 3):
+            step = np.sqrt(np.finfo(float).eps) * (1.0 + np.abs(y[j]))
+            yp = y.copy()
+            yp[j] += step
+            jac[:, j] = (self.rhs(s, yp) - f0) / step
+        yy = y.copy()
+        yy[1] *= self.wref
+        yy[4] *= self.wref
+        t = self._terms(s, yy)
+        eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax = t
+        v, X, M = yy[1], yy[3], yy[4]
+        den = Kw - Kx * (X - 1.0) - cm
+        w, dX = self._w_and_dX(yy, t)
+        du = (w - 1.0 - dX / Z) / D
+        common = 1.5 * w - 1.0 - eps * du * (1.0 + lk)
+        for j, dw in ((1, 1.0 / den), (4, -Kx * beta / den)):
+            ddX = (X - 1.0) * dw - (beta if j == 4 else 0.0)
+            ddu = (dw - ddX / Z) / D
+            dc = 1.5 * dw - eps * (1.0 + lk) * ddu
+            # rows in the solver's scaling: v and M are seen divided by wref
+            jac[0, j] = ddu * self.wref
+            jac[3, j] = ddX * self.wref
+            jac[1, j] = v * dc + (common if j == 1 else 0.0)
+            jac[4, j] = M * dc + (common if j == 4 else 0.0)
+        return jac
 
     def floor_anisotropy(self, T0, e_w=None):
         return self.X_bulk
@@ -474,8 +535,12 @@ class _AnisotropicModel(_Model):
         return q, q - qn, qn
 
     def _extend(self, s, y3):
-        """(u, v, zeta) -> (u, v, zeta, X, M) at the local Grad limit, M = (4/5) v."""
-        return np.vstack((y3, np.full_like(s, self.X_bulk), 0.8 * y3[1]))
+        """(u, v, zeta) -> (u, v, zeta, X, M) at the local Grad limit: X = 1 + a and the M
+        that keeps it there (dX/ds = 0)."""
+        X = np.full_like(s, self.X_bulk)
+        cm = self.local(s, y3[0], X)[8]
+        w = self.w_of_v(y3[1], cm)
+        return np.vstack((y3, X, (X - 1.0) * w * X / self.beta_c))
 
     def guess(self, s):
         return self._extend(s, super().guess(s))

@@ -63,8 +63,8 @@ COLUMNS = ["z", "x", "n", "eta", "T", "P", "J", "gamma", "q", "q_T", "q_n", "T_z
 # ------------------------------------------------------------------ solving
 
 
-def _initial_mesh(S, n):
-    a = np.geomspace(1e-4, 1.0, n // 3)
+def _initial_mesh(S, n, floor_share=1.0 / 3.0):
+    a = np.geomspace(1e-4, 1.0, int(n * floor_share))
     b = np.linspace(0.0, S, n - n // 3)
     return np.unique(np.concatenate((a, b, [0.0, S])))
 
@@ -87,15 +87,16 @@ def _remesh(sol, n):
 
 
 def _bvp(model, s, y, opts):
-    """solve_bvp on unscaled y = (u, w, zeta); the solver sees w / wref."""
+    """solve_bvp on unscaled y (rows as in the model's rhs); the solver sees the flux rows
+    (``model.scaled``) divided by wref."""
     wmax = float(np.max(np.abs(y[1])))
     model.wref = wref = min(1.0, wmax) if wmax > 1e-8 else 1.0
     ys = y.copy()
     rows = list(model.scaled)
     ys[rows] /= wref
     with np.errstate(all="ignore"):
-        sol = solve_bvp(model.rhs, model.bc, s, ys, tol=opts.tol, bc_tol=opts.bc_tol,
-                        max_nodes=opts.max_nodes)
+        sol = solve_bvp(model.rhs, model.bc, s, ys, fun_jac=model.rhs_jac, tol=opts.tol,
+                        bc_tol=opts.bc_tol, max_nodes=opts.max_nodes)
     sol.y[rows] *= wref
     sol.yp[rows] *= wref
     sol.sol.c[..., rows] *= wref  # PPoly coefficients: (4, intervals, components)
@@ -119,7 +120,7 @@ def _solve_core(bed, cl, opts, guess=None):
             info["guess"] = "previous solution"
             if sol.status == 0:
                 return model, sol, info
-    s = _initial_mesh(S, opts.n_initial)
+    s = _initial_mesh(S, opts.n_initial, model.floor_mesh_share)
     y_iso = model.guess(s)
     # optical depth of the isothermal guess: how many e-folds T would lose at the local
     # conduction-dissipation rate; a deep one means a plug-type profile

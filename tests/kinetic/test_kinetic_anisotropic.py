@@ -148,3 +148,23 @@ def test_anisotropy_vanishes_linearly_in_the_elastic_limit(one_layer):
     dev = {e: float((one_layer[e]["T_z"] / one_layer[e]["T"] - 1).abs().max())
            for e in (0.99, 0.999)}
     assert dev[0.99] / dev[0.999] == pytest.approx(10.0, rel=0.1)
+
+
+@pytest.mark.parametrize("wref", [1.0, 0.03])
+def test_jacobian_matches_central_differences(wref):
+    """rhs_jac (v and M columns analytic, u and X forward differences) against central
+    differences of rhs in every column, in the solver's scaling: relative 1e-5 (the forward
+    differences' O(sqrt(eps)) error on O(1) curvature)."""
+    ma = make_model(_bed(0.8), ANISO)
+    ma.wref = wref
+    s, u, v, X, Mm = _state(3, n=12)
+    y = np.vstack((u, v / wref, np.zeros_like(s), X, Mm / wref))
+    jac = ma.rhs_jac(s, y)
+    for j in range(5):
+        step = 1e-6 * (1.0 + np.abs(y[j]))
+        yp, ym = y.copy(), y.copy()
+        yp[j] += step
+        ym[j] -= step
+        fd = (ma.rhs(s, yp) - ma.rhs(s, ym)) / (2 * step)
+        scale = np.max(np.abs(fd), axis=1, keepdims=True) + 1e-300
+        np.testing.assert_allclose(jac[:, j] / scale, fd / scale, atol=1e-5)
