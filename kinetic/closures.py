@@ -43,6 +43,15 @@ the floor flux.  Named sets (``CLOSURE_SETS``, see :func:`get_closure`):
     an isothermal atmosphere), and the Grad normal-stress excess of the static bed,
     ``P_zz = n T (Z + a)`` (:func:`garzo_dufty.normal_stress_coefficient`), with the floor
     flux at the bulk's vertical temperature ``(1 + a) T``.
+``garzo_dufty_anisotropic``
+    ``garzo_dufty`` with the exobase weight of ``mu`` and two temperatures, ``T_z`` and
+    ``T_x = T_y``: the anisotropy ``T_z / T`` and the traceless third moment are unknowns of
+    the boundary-value problem, from the moment equations of the column closed by an
+    anisotropic Gaussian (Grad; the third moment as in the regularised 13-moment
+    equations), hydrostatics balances ``n T_z`` plus the collisional stress, the kinetic
+    heat flux is driven by ``X d[(3 + 2X) T/5]/dz``, the floor keeps horizontal velocities
+    (``Q_xxz = 0``) and its flux is the exact one at the floor's own ``T_z``
+    (:class:`kinetic.model._AnisotropicModel`).  Its local limit is Grad's ``1 + a``.
 ``dilute`` (in :data:`LIMIT_SETS`, not in ``CLOSURE_SETS``: for shallow beds only)
     the Boltzmann limit of eq. 19 / ``lun``: ``g0 = 1``, ideal-gas pressure ``P = n T``, Lun
     dissipation ``(1 - e^2)``, conductivity ``(75/64) d^-2 sqrt(T/(pi m))``,
@@ -170,7 +179,11 @@ class Closure:
     :func:`garzo_dufty.normal_stress_coefficient` (the pressure of these closures is then
     ``P_zz``, the one hydrostatics balances), and the floor sees ``T_z = (1 + a) T``.
     ``tangential_restitution``: Walton's ``beta0`` of rough spheres, with ``friction`` their
-    Coulomb coefficient, through their effective restitution.
+    Coulomb coefficient, through their effective restitution.  ``anisotropy``: two
+    temperatures, ``T_z / T`` solved for (:class:`kinetic.model._AnisotropicModel`); the
+    closures' ``Z`` and ``T_z / T`` of :meth:`vertical_anisotropy` are then its local limit
+    ``1 + a``, and the floor flux is the exact one at the solved ``T_z`` (so it needs
+    ``floor_flux="exact"`` and excludes ``normal_stress``).
     """
 
     name: str = "custom"
@@ -223,6 +236,13 @@ class Closure:
             if not isinstance(val, (bool, np.bool_)):
                 raise ValueError(f"{name}={val!r} must be a bool")
             object.__setattr__(self, name, bool(val))
+        if self.anisotropy and self.floor_flux is not FloorFluxModel.EXACT:
+            raise ValueError(f"floor_flux={self.floor_flux.name.lower()!r} with anisotropy=True: "
+                             "the two-temperature model takes the exact flux at its own "
+                             "floor T_z; use floor_flux='exact'")
+        if self.anisotropy and self.normal_stress:
+            raise ValueError("normal_stress=True with anisotropy=True: the two-temperature "
+                             "model solves for the normal stress; use one of them")
         if not (ETA_FREEZE < self.eta_c < 1.0):
             raise ValueError(f"eta_c={self.eta_c!r} must lie in ({ETA_FREEZE}, 1)")
         if not (0.0 <= self.torquato_width < 0.1):
@@ -343,7 +363,8 @@ class Closure:
         return 1.0
 
     def vertical_anisotropy(self, e):
-        """``T_z / T`` of the bulk [-] (1 without ``normal_stress``)."""
+        """``T_z / T`` of the bulk [-] (1 without ``normal_stress`` or ``anisotropy``; with
+        ``anisotropy`` the local limit of the solved profile)."""
         return self._z0(e)
 
     def _zcoef(self, e):

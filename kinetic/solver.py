@@ -17,7 +17,10 @@ point where the profile relaxes to the barometric one and ``z(s)`` grows linearl
 log-singular in ``x``), so ``z`` is solved for together with the rest, and the
 conservation checks after solving are genuine integrals over ``z``.
 
-Unknowns, why they are chosen and the first-order system: :class:`kinetic.model._Model`.
+Unknowns, why they are chosen and the first-order system: :class:`kinetic.model._Model`;
+with the closure option ``anisotropy`` two more, the anisotropy ``T_z / T`` and the traceless
+third moment, whose conditions are ``m3 = (4/5) q`` at the floor (the floor keeps the
+horizontal velocities) and ``m3 = 0`` at the cut (:class:`kinetic.model._AnisotropicModel`).
 
 The upper condition.  ``J -> 0`` as ``x -> 1`` is the exact energy balance of the column
 above (it holds only the dissipation of a vanishing number of particles), so it is imposed
@@ -322,7 +325,10 @@ def solve(*, N=None, N_A=None, d, m, e, e_w=1.0, A, f, g=9.81, Lx=None, Ly=None,
     columns ``z`` [m], ``x`` (fraction of particles below), ``n`` [m^-3], ``eta``, ``T``
     [J], ``P`` [Pa] (the vertical stress), ``J`` [W/m^2] (the upward energy flux),
     ``gamma`` [W/m^3], ``q`` [W/m^2] (the heat flux, equal to ``J``) and its two parts
-    ``q_T = -kappa dT/dz`` and ``q_n = -mu dn/dz`` (0 for the Fourier-law sets), and
+    ``q_T = -kappa dT/dz`` and ``q_n = -mu dn/dz`` (0 for the Fourier-law sets; with
+    ``anisotropy`` ``q_T`` is the whole temperature-driven part), ``T_z`` [J] (the vertical
+    temperature: ``T`` for isotropic sets, ``(1 + a) T`` with the normal stress, solved with
+    ``anisotropy``), and
     ``attrs``: ``status``
     (:class:`Status`), ``success``, ``message``, ``converged`` (solve_bvp converged),
     ``residuals`` (post-solve checks, relative), ``nodes``, ``closure``, ``inputs``,

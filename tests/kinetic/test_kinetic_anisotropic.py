@@ -37,6 +37,10 @@ def test_the_set_and_its_option():
     assert ANISO.anisotropy and ANISO.knudsen and not ANISO.normal_stress
     with pytest.raises(ValueError, match="anisotropy"):
         replace(ANISO, anisotropy="yes")
+    with pytest.raises(ValueError, match="floor_flux"):
+        replace(ANISO, floor_flux="anisotropic")
+    with pytest.raises(ValueError, match="normal_stress"):
+        replace(ANISO, normal_stress=True)
 
 
 @pytest.mark.parametrize("e", [0.5, 0.8, 0.95])
