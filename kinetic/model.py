@@ -326,7 +326,7 @@ class _Model:
     def map_guess(self, other: "_Model", s, y):
         """A solution y of ``other`` (another depth or drive) as a guess for this model:
         keep T(s) and w(s), recompute u and zeta."""
-        T = other.local(s, y[0])[2]
+        T = other.local_y(s, y)[2]
         u = self.u_isothermal(s, T)
         h = self.local(s, u)[3]
         z = np.concatenate(([0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(s))))
