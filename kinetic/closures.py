@@ -139,6 +139,10 @@ class FloorFluxModel(IntEnum):
     ANISOTROPIC = 2  # exact average over a Maxwellian with T_z = r T0 (Knudsen layer)
 
 
+KNUDSEN_WEIGHTS = ("exobase", "bosanquet")
+"""Forms of :func:`knudsen_factor`."""
+
+
 def _coerce(enum_cls, value, name):
     if isinstance(value, enum_cls):
         return value
@@ -178,6 +182,8 @@ class Closure:
     Burnett-order excess ``P_zz = n T (Z + a)`` of
     :func:`garzo_dufty.normal_stress_coefficient` (the pressure of these closures is then
     ``P_zz``, the one hydrostatics balances), and the floor sees ``T_z = (1 + a) T``.
+    ``knudsen_weight``: the form of that factor, ``"exobase"`` (``1 - exp(-1/Kn)``, the
+    default) or ``"bosanquet"`` (``1/(1 + Kn)``), see :func:`knudsen_factor`.
     ``tangential_restitution``: Walton's ``beta0`` of rough spheres, with ``friction`` their
     Coulomb coefficient, through their effective restitution.  ``anisotropy``: two
     temperatures, ``T_z / T`` solved for (:class:`kinetic.model._AnisotropicModel`); the
@@ -200,6 +206,7 @@ class Closure:
     normal_stress: bool = False
     tangential_restitution: float | None = None
     anisotropy: bool = False
+    knudsen_weight: str = "exobase"
     description: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -236,6 +243,9 @@ class Closure:
             if not isinstance(val, (bool, np.bool_)):
                 raise ValueError(f"{name}={val!r} must be a bool")
             object.__setattr__(self, name, bool(val))
+        if self.knudsen_weight not in KNUDSEN_WEIGHTS:
+            raise ValueError(f"knudsen_weight={self.knudsen_weight!r} is not one of: "
+                             f"{', '.join(KNUDSEN_WEIGHTS)}")
         if self.anisotropy and self.floor_flux is not FloorFluxModel.EXACT:
             raise ValueError(f"floor_flux={self.floor_flux.name.lower()!r} with anisotropy=True: "
                              "the two-temperature model takes the exact flux at its own "
@@ -271,7 +281,7 @@ class Closure:
                 "transport": self.transport.name.lower(), "friction": self.friction,
                 "knudsen": self.knudsen, "normal_stress": self.normal_stress,
                 "tangential_restitution": self.tangential_restitution,
-                "anisotropy": self.anisotropy,
+                "anisotropy": self.anisotropy, "knudsen_weight": self.knudsen_weight,
                 "eta_c": self.eta_c, "eta_jam": self.eta_jam}
 
     # ---- restitution, transport coefficients (dimensionless)
@@ -413,7 +423,7 @@ class Closure:
         k0 = (75.0 / 64.0) / d ** 2 * np.sqrt(T / (np.pi * m))
         mu = T * k0 / n * self._mu_star(eta, g0, eta * dlg, e)
         if self.knudsen and g is not None:
-            mu = mu * knudsen_factor(n, T, d, m, g, g0)
+            mu = mu * knudsen_factor(n, T, d, m, g, g0, self.knudsen_weight)
         return mu
 
     def dissipation_of(self, n, T, d, m, e):
@@ -503,7 +513,7 @@ def get_closure(closure) -> Closure:
                      f"{sorted(CLOSURE_SETS) + sorted(LIMIT_SETS)}")
 
 
-def knudsen_factor(n, T, d, m, g, g0=1.0):
+def knudsen_factor(n, T, d, m, g, g0=1.0, form="exobase"):
     r"""Weight ``1 - exp(-1/Kn)`` of the density-gradient heat flux [-], with the local
     Knudsen number of a bed under gravity
 
@@ -523,10 +533,17 @@ def knudsen_factor(n, T, d, m, g, g0=1.0):
     Without it the Navier-Stokes ``mu`` drives ``T ~ n^(-mu*/kappa*)`` up without bound in
     the dilute top (``T`` linear in ``z``, Brey & Ruiz-Montero, Europhys. Lett. 66, 805
     (2004)), where hard-sphere simulations show a nearly isothermal top.
+    ``form="bosanquet"``: ``1/(1 + Kn)``, the transition-regime interpolation of a free path
+    cut off by the barometric height, ``lambda_eff = lambda / (1 + Kn)`` (Bosanquet's form
+    for diffusion in the transition regime); the same limits, a slower approach to 1.
     """
+    if form not in KNUDSEN_WEIGHTS:
+        raise ValueError(f"form={form!r} is not one of: {', '.join(KNUDSEN_WEIGHTS)}")
     n = np.asarray(n, dtype=float)
     kn = m * g / (math.sqrt(2.0) * math.pi * d * d * np.asarray(g0) * n * np.asarray(T))
-    with np.errstate(divide="ignore", over="ignore"):
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        if form == "bosanquet":
+            return 1.0 / (1.0 + kn)
         return -np.expm1(-1.0 / kn)
 
 

@@ -121,7 +121,9 @@ class _Model:
             cm = mus / D
             if self.cl.knudsen:
                 # 1/Kn = barometric height / mean free path = sqrt(2) pi n g0 T = 6 sqrt(2) G T
-                cm *= -np.expm1((-6.0 * math.sqrt(2.0)) * G * T)
+                ikn = (6.0 * math.sqrt(2.0)) * G * T
+                cm *= (ikn / (1.0 + ikn) if self.cl.knudsen_weight == "bosanquet"
+                       else -np.expm1(-ikn))
         else:
             cm = np.zeros_like(eta)
         return eta, eps, T, h, kt, ghk, D, lk, cm

@@ -264,3 +264,38 @@ def test_walton_average():
     with pytest.raises(ValueError, match="friction=inf"):
         kinetic.Closure(friction=math.inf)
 
+
+
+@pytest.mark.parametrize("form", ["exobase", "bosanquet"])
+def test_knudsen_factor_limits(form):
+    """Both forms of the weight of mu: 1 in the hydrodynamic limit (Kn -> 0, to 1e-9 at
+    Kn = 1e-10 for the exobase form's exponential, 1e-9 for Bosanquet's 1/(1+Kn)), 1/Kn above
+    the exobase (Kn = 1e6: relative 1e-6, the next terms are O(1/Kn)), and at the exobase
+    Kn = 1 exactly 1 - 1/e or 1/2."""
+    g, T = 9.81, 1e-4
+    def at_kn(kn):  # n giving this Knudsen number: Kn = m g / (sqrt 2 pi d^2 n T)
+        n = M * g / (math.sqrt(2) * math.pi * D * D * T * kn)
+        return float(C.knudsen_factor(n, T, D, M, g, form=form))
+    assert at_kn(1e-10) == pytest.approx(1.0, abs=1e-9)
+    assert at_kn(1e6) * 1e6 == pytest.approx(1.0, rel=2e-6)
+    assert at_kn(1.0) == pytest.approx(1 - math.exp(-1) if form == "exobase" else 0.5,
+                                       rel=1e-12)
+    with pytest.raises(ValueError, match="form"):
+        C.knudsen_factor(1e5, T, D, M, g, form="sigmoid")
+    with pytest.raises(ValueError, match="knudsen_weight"):
+        C.Closure(knudsen_weight="sigmoid")
+
+
+def test_closure_mu_of_uses_the_closures_weight():
+    """mu_of with gravity carries the set's form of the weight: the ratio of the two forms'
+    mu equals the ratio of the factors (round-off)."""
+    from dataclasses import replace
+    cl = kinetic.get_closure("garzo_dufty_anisotropic")
+    clb = replace(cl, knudsen_weight="bosanquet")
+    n, T = np.array([1e3, 1e5, 3e5]), 1e-4  # eta up to 0.27
+    eta = math.pi * n * D ** 3 / 6
+    g0 = cl.g0_of(eta)
+    r = clb.mu_of(n, T, D, M, 0.8, g=9.81) / cl.mu_of(n, T, D, M, 0.8, g=9.81)
+    f = (C.knudsen_factor(n, T, D, M, 9.81, g0, "bosanquet")
+         / C.knudsen_factor(n, T, D, M, 9.81, g0, "exobase"))
+    np.testing.assert_allclose(r, f, rtol=1e-12)
