@@ -450,6 +450,12 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
         notes.append(f"A omega / sqrt(T0/m) = {nu0:.3g} > 0.2: the small-amplitude floor flux "
                      f"is off by about nu0^2/8 = {100 * nu0 ** 2 / 8:.2g}% (more beyond "
                      "nu0 ~ 1); use a closure with floor_flux='exact'")
+    X = df["T_z"].to_numpy() / np.where(T > 0, T, np.nan) if len(df) else np.ones(1)
+    if cl.anisotropy and np.nanmax(X) >= 3.0:
+        i = int(np.nanargmax(X))
+        notes.append(f"T_z/T = {X[i]:.3g} >= 3 at z = {df['z'].iloc[i]:.3g} m: T_x < 0 there, "
+                     "the two-temperature Gaussian closure is beyond its range (a nearly "
+                     "ballistic, strongly inelastic floor layer)")
     if notes:
         msg += "; note: " + "; ".join(notes)
     attrs.update(nu0=nu0, notes=notes,

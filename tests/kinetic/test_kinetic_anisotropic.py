@@ -190,3 +190,14 @@ def test_guess_across_the_two_models_and_profile_at(one_layer):
         np.testing.assert_allclose(T, ref["T"], rtol=1e-4)
     p = kinetic.profile_at(a, [0.0])
     assert p["T_z"].iloc[0] == pytest.approx(a["T_z"].iloc[0], rel=1e-12)
+
+
+def test_beyond_the_gaussian_range_is_said():
+    """e = 0.1, one layer: the floor layer reaches T_z/T >= 3 (T_x < 0), which no Gaussian
+    can have; the result says so in its message and notes instead of passing silently."""
+    df = kinetic.solve(N_A=1 / D ** 2, d=D, m=M, e=0.1, A=1e-3, f=50.0, closure=ANISO)
+    X = (df["T_z"] / df["T"]).max()
+    assert X >= 3.0
+    assert any("T_x < 0" in n for n in df.attrs["notes"]) and "T_x < 0" in df.attrs["message"]
+    ok = kinetic.solve(N_A=1 / D ** 2, d=D, m=M, e=0.8, A=1e-3, f=50.0, closure=ANISO)
+    assert not any("T_x < 0" in n for n in ok.attrs["notes"])
