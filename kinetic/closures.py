@@ -423,7 +423,10 @@ class Closure:
         k0 = (75.0 / 64.0) / d ** 2 * np.sqrt(T / (np.pi * m))
         mu = T * k0 / n * self._mu_star(eta, g0, eta * dlg, e)
         if self.knudsen and g is not None:
-            mu = mu * knudsen_factor(n, T, d, m, g, g0, self.knudsen_weight)
+            # the barometric height of the two-temperature gas is T_z/(m g); here at the
+            # local limit T_z = (1 + a) T (the solver uses its solved T_z)
+            Tb = T * self._z0(e) if self.anisotropy else T
+            mu = mu * knudsen_factor(n, Tb, d, m, g, g0, self.knudsen_weight)
         return mu
 
     def dissipation_of(self, n, T, d, m, e):
@@ -520,7 +523,9 @@ def knudsen_factor(n, T, d, m, g, g0=1.0, form="exobase"):
     .. math:: \mathrm{Kn} = rac{\lambda}{\ell} = rac{m g}{\sqrt2\,\pi d^2 g_0\, n T},
        \quad \lambda = rac{1}{\sqrt2\,\pi n d^2 g_0},\ \ell = rac{T}{m g}
 
-    (mean free path over barometric height; ``Kn = 1`` is the exobase of an atmosphere).
+    (mean free path over barometric height; ``Kn = 1`` is the exobase of an atmosphere;
+    in a gas with two temperatures ``T`` here is the vertical one, ``T_z``, whose
+    barometric height the density follows).
     Why: the ``mu dn/dz`` flux is a collisional (Chapman-Enskog) effect of the density
     dependence of the cooling; in the collisionless limit the steady state in gravity is
     the isothermal barometric Maxwellian (an exact solution of the collisionless Boltzmann

@@ -120,8 +120,9 @@ class _Model:
         if mus is not None:
             cm = mus / D
             if self.cl.knudsen:
-                # 1/Kn = barometric height / mean free path = sqrt(2) pi n g0 T = 6 sqrt(2) G T
-                ikn = (6.0 * math.sqrt(2.0)) * G * T
+                # 1/Kn = barometric height / mean free path = sqrt(2) pi n g0 T = 6 sqrt(2) G T;
+                # in the two-temperature gas n falls over T_z/(m g), so T_z = X T there
+                ikn = (6.0 * math.sqrt(2.0)) * G * (T * z0 if self.cl.anisotropy else T)
                 cm *= (ikn / (1.0 + ikn) if self.cl.knudsen_weight == "bosanquet"
                        else -np.expm1(-ikn))
         else:

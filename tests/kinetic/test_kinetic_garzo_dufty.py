@@ -287,8 +287,9 @@ def test_knudsen_factor_limits(form):
 
 
 def test_closure_mu_of_uses_the_closures_weight():
-    """mu_of with gravity carries the set's form of the weight: the ratio of the two forms'
-    mu equals the ratio of the factors (round-off)."""
+    """mu_of with gravity carries the set's form of the weight, at the barometric height of
+    the vertical temperature (T_z = (1 + a) T for the two-temperature set at its local
+    limit): the ratio of the two forms' mu equals the ratio of the factors (round-off)."""
     from dataclasses import replace
     cl = kinetic.get_closure("garzo_dufty_anisotropic")
     clb = replace(cl, knudsen_weight="bosanquet")
@@ -296,6 +297,8 @@ def test_closure_mu_of_uses_the_closures_weight():
     eta = math.pi * n * D ** 3 / 6
     g0 = cl.g0_of(eta)
     r = clb.mu_of(n, T, D, M, 0.8, g=9.81) / cl.mu_of(n, T, D, M, 0.8, g=9.81)
-    f = (C.knudsen_factor(n, T, D, M, 9.81, g0, "bosanquet")
-         / C.knudsen_factor(n, T, D, M, 9.81, g0, "exobase"))
+    Tz = T * cl.vertical_anisotropy(0.8)
+    assert Tz > T
+    f = (C.knudsen_factor(n, Tz, D, M, 9.81, g0, "bosanquet")
+         / C.knudsen_factor(n, Tz, D, M, 9.81, g0, "exobase"))
     np.testing.assert_allclose(r, f, rtol=1e-12)

@@ -183,7 +183,7 @@ ISSUE_15 = {
                                         "the hard-wall contact layer at the floor"},
     "garzo_dufty_anisotropic": {"e0.95_L1": None, "e0.95_L2": None, "e0.90_L1": None,
                                 "e0.90_L2": None,
-                                "e0.80_L1": "T 0.111: the weighted mu lifts T 15% in the "
+                                "e0.80_L1": "T 0.122: the weighted mu lifts T 17% in the "
                                             "rarefied top (ED isothermal there)",
                                 "e0.80_L2": "n 0.169: ED's hard-wall contact layer at the floor "
                                             "(n averaged over one diameter: 0.097)"},
