@@ -472,11 +472,6 @@ class _AnisotropicModel(_Model):
         f0 = self.rhs(s, y)
         n, m = y.shape
         jac = np.zeros((n, n, m))
-        for j in (0, 3):
-            step = np.sqrt(np.finfo(float).eps) * (1.0 + np.abs(y[j]))
-            yp = y.copy()
-            yp[j] += step
-            jac[:, j] = (self.rhs(s, yp) - f0) / step
         yy = y.copy()
         yy[1] *= self.wref
         yy[4] *= self.wref
@@ -496,6 +491,12 @@ class _AnisotropicModel(_Model):
             jac[3, j] = ddX * self.wref
             jac[1, j] = v * dc + (common if j == 1 else 0.0)
             jac[4, j] = M * dc + (common if j == 4 else 0.0)
+        # X before u: the X perturbation reuses the memo of the u-only parts
+        for j in (3, 0):
+            step = np.sqrt(np.finfo(float).eps) * (1.0 + np.abs(y[j]))
+            yp = y.copy()
+            yp[j] += step
+            jac[:, j] = (self.rhs(s, yp) - f0) / step
         return jac
 
     def floor_anisotropy(self, T0, e_w=None):
