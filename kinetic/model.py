@@ -361,11 +361,10 @@ class _AnisotropicModel(_Model):
       the ratio of the relaxation rates of the traceless third moment and the shear stress
       for Maxwell molecules (Truesdell & Muncaster, "Fundamentals of Maxwell's kinetic
       theory", 1980), a choice from theory.  In a dense gas collisional transfer carries
-      this flux too; it is taken enhanced as the heat flux is, by ``kappa / kappa_k``
-      (``kappa_k = kappa0 A0/g0`` the purely kinetic conductivity), an assumption by
-      analogy with Enskog's transport coefficients (with the kinetic law alone the floor
-      layer of a dense bed reaches ``X > 3``, i.e. ``T_x < 0``: the anisotropy cannot
-      diffuse away fast enough);
+      this flux too; it is taken enhanced as the heat flux is, by ``kappa / kappa_kin``
+      (``kappa_kin = kappa0 A0/g0`` the purely kinetic conductivity), an assumption by
+      analogy with Enskog's transport coefficients (by kinetic transport alone the
+      anisotropy made at a dense floor cannot leave it: ``X`` would exceed 3, ``T_x < 0``);
     - the traceless ``zz`` moment: ``d((8/15) q + m3)/dz = -nu_eta n T (X - 1)`` with the
       shear-stress collision frequency ``nu_eta = g0 nu_eta*(e) nu0`` of
       :func:`garzo_dufty.nu_eta_star`, ``nu0 = (16/5) n d^2 sqrt(pi T/m)``, and
@@ -384,16 +383,17 @@ class _AnisotropicModel(_Model):
 
     ncomp = 5
     scaled = (1, 4)
-    # the floor's Knudsen layer of X is thin: nodes there from the start save solve_bvp two
-    # refinement sweeps (plug bed 49 -> 38 ms)
+    # the floor's Knudsen layer of X is thin: nodes there from the start save solve_bvp
+    # refinement sweeps
     floor_mesh_share = 4.0 / 3.0
 
     def __init__(self, bed, cl, depth=None, drive_scale=1.0):
         super().__init__(bed, cl, depth, drive_scale)
         ee = cl.effective_e(bed.e)
         nue = float(_gd.nu_eta_star(ee))
-        # dX/ds = (X - 1) w - beta M, beta = (5/9) nu_m k/(n sqrt(T) X) / (k/k_kin), the
-        # kinetic m3 law times the Enskog factor k/k_kin; k_kin/sqrt(T) = kA0/g0
+        # dX/ds = (X - 1) w - beta M from the m3 law: beta = (5/9) nu_m k_kin / (n sqrt(T) X)
+        # in model units (M is reduced with k, the law carries k/k_kin), and with
+        # nu_m = (3/2) g0 nu_eta* nu0, k_kin/sqrt(T) = kA0/g0 the powers of eta, T, g0 cancel
         self.beta_c = (8.0 * _SQRT_PI / 3.0) * nue * self.kA0
         self.relax_c = 576.0 / (5.0 * math.pi * _SQRT_PI) * nue
         self.X_bulk = self.z0  # the local (Grad) limit, used by the guesses
