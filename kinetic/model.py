@@ -401,15 +401,15 @@ class _AnisotropicModel(_Model):
     def local(self, s, u, X=None):
         return self._local_at(self._u_parts(s, u), self.z0 if X is None else X)
 
-    _u_memo = None  # (s, u, _u_parts) of the last _terms call
-
     def _u_parts_memo(self, s, u):
-        m = self._u_memo
-        if (m is not None and m[0].shape == s.shape and np.array_equal(m[1], u)
-                and np.array_equal(m[0], s)):
+        """_u_parts, the last value kept per mesh size: solve_bvp alternates between the
+        nodes and the interval midpoints, one entry for each."""
+        memo = self.__dict__.setdefault("_u_memo", {})
+        m = memo.get(s.shape)
+        if m is not None and np.array_equal(m[1], u) and np.array_equal(m[0], s):
             return m[2]
         out = self._u_parts(s, u)
-        self._u_memo = (s.copy(), u.copy(), out)
+        memo[s.shape] = (s.copy(), u.copy(), out)
         return out
 
     def local_y(self, s, y):
@@ -418,19 +418,18 @@ class _AnisotropicModel(_Model):
     def vertical_temperature_ratio(self, s, y):
         return np.asarray(y[3], dtype=float)
 
-    _terms_memo = None  # (s, u, X, terms) of the last call
-
     def _terms(self, s, y):
         """local(s, u, X) and the anisotropic coefficients, reused when called again at the
-        same (s, u, X): solve_bvp's finite-difference Jacobian perturbs v, zeta and M, which
-        these do not depend on."""
+        same (s, u, X) (v, zeta and M do not enter them); the last value kept per mesh size,
+        as in :meth:`_u_parts_memo`."""
         u, X = y[0], y[3]
-        m = self._terms_memo
-        if (m is not None and m[0].shape == s.shape and np.array_equal(m[1], u)
-                and np.array_equal(m[2], X) and np.array_equal(m[0], s)):
+        memo = self.__dict__.setdefault("_terms_memo", {})
+        m = memo.get(s.shape)
+        if (m is not None and np.array_equal(m[1], u) and np.array_equal(m[2], X)
+                and np.array_equal(m[0], s)):
             return m[3]
         out = self._terms_of(s, u, X)
-        self._terms_memo = (s.copy(), u.copy(), X.copy(), out)
+        memo[s.shape] = (s.copy(), u.copy(), X.copy(), out)
         return out
 
     def _terms_of(self, s, u, X):
