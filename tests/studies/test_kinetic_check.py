@@ -209,6 +209,27 @@ def test_issue_15_tolerances(closure, case, miss):
     assert r["err_T"] <= 0.10 and r["err_n"] <= 0.15, (r["err_T"], r["err_n"])
 
 
+# issue 15: where ED shows a temperature minimum (e0.95 L2 at 10.1 +- 0.8 cm, e0.80 L2 at
+# 5.3 +- 0.3 cm among the asserted cases), the theory's within one diameter of it
+T_MINIMUM = {"garzo_dufty_anisotropic": {
+    "e0.80_L2": None,
+    "e0.95_L2": "8.3 cm against ED's 10.1 cm (1.5 d): the mu-driven rise above the minimum "
+                "starts too low in the rarefied top"}}
+
+
+@needs_tables
+@pytest.mark.parametrize("closure, case, miss", [
+    pytest.param(cl, case, miss, marks=[pytest.mark.xfail(strict=True, reason=miss)] if miss else [],
+                 id=f"{cl}-{case}")
+    for cl, cases in T_MINIMUM.items() for case, miss in cases.items()])
+def test_issue_15_temperature_minimum(closure, case, miss):
+    if not _has_closure(closure):
+        pytest.skip(f"kinetic has no closure {closure!r}")
+    r = _issue_15_errors(closure).loc[case]
+    assert np.isfinite(r["z_Tmin_ed"]), "ED has a minimum in this case"
+    assert r["dz_Tmin_d"] <= 1.0, (r["z_Tmin_kin"], r["z_Tmin_ed"])
+
+
 # ------------------------------------------------------------------ reproducibility
 @pytest.mark.slow
 @needs_tables
