@@ -43,6 +43,15 @@ the floor flux.  Named sets (``CLOSURE_SETS``, see :func:`get_closure`):
     an isothermal atmosphere), and the Grad normal-stress excess of the static bed,
     ``P_zz = n T (Z + a)`` (:func:`garzo_dufty.normal_stress_coefficient`), with the floor
     flux at the bulk's vertical temperature ``(1 + a) T``.
+``garzo_dufty_anisotropic``
+    ``garzo_dufty`` with the exobase weight of ``mu`` and two temperatures, ``T_z`` and
+    ``T_x = T_y``: the anisotropy ``T_z / T`` and the traceless third moment are unknowns of
+    the boundary-value problem, from the moment equations of the column closed by an
+    anisotropic Gaussian (Grad; the third moment as in the regularised 13-moment
+    equations), hydrostatics balances ``n T_z`` plus the collisional stress, the kinetic
+    heat flux is driven by ``X d[(3 + 2X) T/5]/dz``, the floor keeps horizontal velocities
+    (``Q_xxz = 0``) and its flux is the exact one at the floor's own ``T_z``
+    (:class:`kinetic.model._AnisotropicModel`).  Its local limit is Grad's ``1 + a``.
 ``dilute`` (in :data:`LIMIT_SETS`, not in ``CLOSURE_SETS``: for shallow beds only)
     the Boltzmann limit of eq. 19 / ``lun``: ``g0 = 1``, ideal-gas pressure ``P = n T``, Lun
     dissipation ``(1 - e^2)``, conductivity ``(75/64) d^-2 sqrt(T/(pi m))``,
@@ -130,6 +139,10 @@ class FloorFluxModel(IntEnum):
     ANISOTROPIC = 2  # exact average over a Maxwellian with T_z = r T0 (Knudsen layer)
 
 
+KNUDSEN_WEIGHTS = ("exobase", "bosanquet")
+"""Forms of :func:`knudsen_factor`."""
+
+
 def _coerce(enum_cls, value, name):
     if isinstance(value, enum_cls):
         return value
@@ -169,8 +182,14 @@ class Closure:
     Burnett-order excess ``P_zz = n T (Z + a)`` of
     :func:`garzo_dufty.normal_stress_coefficient` (the pressure of these closures is then
     ``P_zz``, the one hydrostatics balances), and the floor sees ``T_z = (1 + a) T``.
+    ``knudsen_weight``: the form of that factor, ``"exobase"`` (``1 - exp(-1/Kn)``, the
+    default) or ``"bosanquet"`` (``1/(1 + Kn)``), see :func:`knudsen_factor`.
     ``tangential_restitution``: Walton's ``beta0`` of rough spheres, with ``friction`` their
-    Coulomb coefficient, through their effective restitution.
+    Coulomb coefficient, through their effective restitution.  ``anisotropy``: two
+    temperatures, ``T_z / T`` solved for (:class:`kinetic.model._AnisotropicModel`); the
+    closures' ``Z`` and ``T_z / T`` of :meth:`vertical_anisotropy` are then its local limit
+    ``1 + a``, and the floor flux is the exact one at the solved ``T_z`` (so it needs
+    ``floor_flux="exact"`` and excludes ``normal_stress``).
     """
 
     name: str = "custom"
@@ -186,6 +205,8 @@ class Closure:
     knudsen: bool = False
     normal_stress: bool = False
     tangential_restitution: float | None = None
+    anisotropy: bool = False
+    knudsen_weight: str = "exobase"
     description: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -217,11 +238,21 @@ class Closure:
         elif math.isinf(fr):
             raise ValueError("friction=inf (every impact sticks) needs a "
                              "tangential_restitution (Walton's beta0)")
-        for name in ("knudsen", "normal_stress"):
+        for name in ("knudsen", "normal_stress", "anisotropy"):
             val = getattr(self, name)
             if not isinstance(val, (bool, np.bool_)):
                 raise ValueError(f"{name}={val!r} must be a bool")
             object.__setattr__(self, name, bool(val))
+        if self.knudsen_weight not in KNUDSEN_WEIGHTS:
+            raise ValueError(f"knudsen_weight={self.knudsen_weight!r} is not one of: "
+                             f"{', '.join(KNUDSEN_WEIGHTS)}")
+        if self.anisotropy and self.floor_flux is not FloorFluxModel.EXACT:
+            raise ValueError(f"floor_flux={self.floor_flux.name.lower()!r} with anisotropy=True: "
+                             "the two-temperature model takes the exact flux at its own "
+                             "floor T_z; use floor_flux='exact'")
+        if self.anisotropy and self.normal_stress:
+            raise ValueError("normal_stress=True with anisotropy=True: the two-temperature "
+                             "model solves for the normal stress; use one of them")
         if not (ETA_FREEZE < self.eta_c < 1.0):
             raise ValueError(f"eta_c={self.eta_c!r} must lie in ({ETA_FREEZE}, 1)")
         if not (0.0 <= self.torquato_width < 0.1):
@@ -250,6 +281,7 @@ class Closure:
                 "transport": self.transport.name.lower(), "friction": self.friction,
                 "knudsen": self.knudsen, "normal_stress": self.normal_stress,
                 "tangential_restitution": self.tangential_restitution,
+                "anisotropy": self.anisotropy, "knudsen_weight": self.knudsen_weight,
                 "eta_c": self.eta_c, "eta_jam": self.eta_jam}
 
     # ---- restitution, transport coefficients (dimensionless)
@@ -336,12 +368,13 @@ class Closure:
 
     def _z0(self, e):
         """Kinetic part of ``Z = P_zz/(n T)``: 1, or ``1 + a`` with the normal stress."""
-        if self.normal_stress:
+        if self.normal_stress or self.anisotropy:
             return 1.0 + float(_gd.normal_stress_coefficient(self.effective_e(e)))
         return 1.0
 
     def vertical_anisotropy(self, e):
-        """``T_z / T`` of the bulk [-] (1 without ``normal_stress``)."""
+        """``T_z / T`` of the bulk [-] (1 without ``normal_stress`` or ``anisotropy``; with
+        ``anisotropy`` the local limit of the solved profile)."""
         return self._z0(e)
 
     def _zcoef(self, e):
@@ -390,7 +423,10 @@ class Closure:
         k0 = (75.0 / 64.0) / d ** 2 * np.sqrt(T / (np.pi * m))
         mu = T * k0 / n * self._mu_star(eta, g0, eta * dlg, e)
         if self.knudsen and g is not None:
-            mu = mu * knudsen_factor(n, T, d, m, g, g0)
+            # the barometric height of the two-temperature gas is T_z/(m g); here at the
+            # local limit T_z = (1 + a) T (the solver uses its solved T_z)
+            Tb = T * self._z0(e) if self.anisotropy else T
+            mu = mu * knudsen_factor(n, Tb, d, m, g, g0, self.knudsen_weight)
         return mu
 
     def dissipation_of(self, n, T, d, m, e):
@@ -443,6 +479,15 @@ CLOSURE_SETS["garzo_dufty_knudsen"] = Closure(
                 "1 - exp(-1/Kn), and Grad's normal-stress excess P_zz = nT(Z + a) with the "
                 "floor flux at T_z = (1 + a) T")
 
+CLOSURE_SETS["garzo_dufty_anisotropic"] = Closure(
+    "garzo_dufty_anisotropic", "ma_ahmadi", "inelastic", "garzo_dufty", "exact",
+    transport="garzo_dufty", knudsen=True, anisotropy=True,
+    description="garzo_dufty_knudsen with two temperatures T_z, T_x: the Grad-closed moment "
+                "equations of the column for T_z/T and the traceless third moment "
+                "(hydrostatics with n T_z, anisotropic kinetic heat flux, collisional "
+                "relaxation at nu_eta), the floor's Q_xxz = 0 and the exact floor flux at "
+                "the floor's own T_z; no fitted constant")
+
 LIMIT_SETS: dict[str, Closure] = {
     "dilute": Closure("dilute", "one", "ideal", "lun", "small_amplitude", eta_jam=1.0,
                       transport="eq19_dilute",
@@ -471,14 +516,16 @@ def get_closure(closure) -> Closure:
                      f"{sorted(CLOSURE_SETS) + sorted(LIMIT_SETS)}")
 
 
-def knudsen_factor(n, T, d, m, g, g0=1.0):
+def knudsen_factor(n, T, d, m, g, g0=1.0, form="exobase"):
     r"""Weight ``1 - exp(-1/Kn)`` of the density-gradient heat flux [-], with the local
     Knudsen number of a bed under gravity
 
     .. math:: \mathrm{Kn} = rac{\lambda}{\ell} = rac{m g}{\sqrt2\,\pi d^2 g_0\, n T},
        \quad \lambda = rac{1}{\sqrt2\,\pi n d^2 g_0},\ \ell = rac{T}{m g}
 
-    (mean free path over barometric height; ``Kn = 1`` is the exobase of an atmosphere).
+    (mean free path over barometric height; ``Kn = 1`` is the exobase of an atmosphere;
+    in a gas with two temperatures ``T`` here is the vertical one, ``T_z``, whose
+    barometric height the density follows).
     Why: the ``mu dn/dz`` flux is a collisional (Chapman-Enskog) effect of the density
     dependence of the cooling; in the collisionless limit the steady state in gravity is
     the isothermal barometric Maxwellian (an exact solution of the collisionless Boltzmann
@@ -491,10 +538,17 @@ def knudsen_factor(n, T, d, m, g, g0=1.0):
     Without it the Navier-Stokes ``mu`` drives ``T ~ n^(-mu*/kappa*)`` up without bound in
     the dilute top (``T`` linear in ``z``, Brey & Ruiz-Montero, Europhys. Lett. 66, 805
     (2004)), where hard-sphere simulations show a nearly isothermal top.
+    ``form="bosanquet"``: ``1/(1 + Kn)``, the transition-regime interpolation of a free path
+    cut off by the barometric height, ``lambda_eff = lambda / (1 + Kn)`` (Bosanquet's form
+    for diffusion in the transition regime); the same limits, a slower approach to 1.
     """
+    if form not in KNUDSEN_WEIGHTS:
+        raise ValueError(f"form={form!r} is not one of: {', '.join(KNUDSEN_WEIGHTS)}")
     n = np.asarray(n, dtype=float)
     kn = m * g / (math.sqrt(2.0) * math.pi * d * d * np.asarray(g0) * n * np.asarray(T))
-    with np.errstate(divide="ignore", over="ignore"):
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        if form == "bosanquet":
+            return 1.0 / (1.0 + kn)
         return -np.expm1(-1.0 / kn)
 
 

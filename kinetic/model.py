@@ -11,6 +11,7 @@ from scipy.special import expit
 
 from .closures import (Closure, FloorFluxModel, _phase_average, eta_from_pressure,
                        floor_anisotropy_from_nu)
+from . import garzo_dufty as _gd
 from .inputs import Bed
 
 _SQRT_PI = math.sqrt(math.pi)
@@ -63,31 +64,67 @@ class _Model:
         self.kA0, self.kA1, self.kA2 = (_K0 * c for c in cl._kappa_coefs(bed.e))
         self.mu_coefs = cl._mu_coefs(bed.e)
 
+    ncomp = 3  # unknowns (u, v, zeta)
+    floor_mesh_share = 1.0 / 3.0  # geometric nodes at the floor in the initial mesh, per node
+    scaled = (1,)  # rows the solver sees divided by wref (the fluxes)
+
+    def local_y(self, s, y):
+        """:meth:`local` from the unknowns ``y`` (rows as in :meth:`rhs`)."""
+        return self.local(s, y[0])
+
+    def vertical_temperature_ratio(self, s, y):
+        """``T_z / T`` on the mesh: the bulk's ``1 + a`` (1 without the normal stress)."""
+        return np.full(np.shape(s), self.z0)
+
+    def floor_flux_y(self, ya, e_w=None):
+        """Dimensionless floor flux from the floor values ``ya`` of the unknowns."""
+        return self.floor_flux(float(self.local_y(np.zeros(1), ya[:, None])[2][0]), e_w)
+
+    def floor_anisotropy_y(self, ya):
+        """``T_z / T`` the floor flux is evaluated at, from the floor values ``ya``."""
+        return self.floor_anisotropy(float(self.local_y(np.zeros(1), ya[:, None])[2][0]))
+
     # -- local closures from (s, u)
     def local(self, s, u):
+        return self._local_at(self._u_parts(s, u), self.z0)
+
+    def _u_parts(self, s, u):
+        """The parts of :meth:`local` that depend on (s, u) only, not on the kinetic ``z0``."""
         eps = expit(-u)
         eta = self.emax * expit(u)  # (not emax (1 - eps): keeps eta ~ 1e-300 at the top)
         g, dlg = self.cl._g0_and_slope(eta, eps)
         G = eta * g
         L = eta * dlg
-        Z = self.z0 + self.zc * G
-        D = eps * (1.0 + self.zc * G * (1.0 + L) / Z)  # d ln(eta Z)/du > 0
         h = (math.pi / 6.0) * self.Nh * np.exp(-s) / eta  # dzeta/ds
-        T = h / Z
         ig = 1.0 / g
         kt = self.kA2 * eta * G + self.kA1 * eta + self.kA0 * ig  # k / sqrt(T)
         lk = (self.kA2 * eta * G * (2.0 + L) + self.kA1 * eta - self.kA0 * L * ig) / kt
         # gamma h^2 / (k T), with the powers of T cancelled (no under/overflow)
         ghk = (self.gcoef * 6.0 / math.pi) * eta * G * h * h / kt
-        # mu n / (k T) times d ln eta / d ln T at fixed s: the share of the heat flux that
-        # the density gradient carries, v = w - cm (w - 1)
         if self.mu_coefs is not None:
             P, Q, R, S, b, nu = self.mu_coefs
             mus = ((P + Q * G) * (1.0 + L) + R + S * G * (1.0 + 0.5 * L)) * (1.0 + b * G)
-            cm = (_K0 / nu) * mus * ig * eps / (kt * D)
+            mus = (_K0 / nu) * mus * ig * eps / kt
+        else:
+            mus = None
+        return eta, eps, g, G, L, h, kt, lk, ghk, mus
+
+    def _local_at(self, parts, z0):
+        """:meth:`local` from :meth:`_u_parts` and the kinetic part ``z0`` of ``Z``."""
+        eta, eps, g, G, L, h, kt, lk, ghk, mus = parts
+        Z = z0 + self.zc * G
+        D = eps * (1.0 + self.zc * G * (1.0 + L) / Z)  # d ln(eta Z)/du > 0
+        T = h / Z
+        # mu n / (k T) times d ln eta / d ln T at fixed s: the share of the heat flux that
+        # the density gradient carries, v = w - cm (w - 1)
+        if mus is not None:
+            cm = mus / D
             if self.cl.knudsen:
-                # 1/Kn = barometric height / mean free path = sqrt(2) pi n g0 T = 6 sqrt(2) G T
-                cm *= -np.expm1((-6.0 * math.sqrt(2.0)) * G * T)
+                # 1/Kn = barometric height / mean free path = sqrt(2) pi n g0 T = 6 sqrt(2) G T;
+                # in the two-temperature gas n falls over T_z/(m g), so T_z = X T there
+                ikn = (6.0 * math.sqrt(2.0)) * G * (T * z0 if self.cl.anisotropy else T)
+                cm *= (ikn / (1.0 + ikn) if self.cl.knudsen_weight == "bosanquet"
+                       else -np.expm1(-ikn))
         else:
             cm = np.zeros_like(eta)
         return eta, eps, T, h, kt, ghk, D, lk, cm
@@ -98,6 +135,7 @@ class _Model:
         return ghk * kt * T / (h * h)
 
     wref = 1.0  # the solver sees w / wref, so that its tolerance is relative in w
+    rhs_jac = None  # solve_bvp estimates the Jacobian by forward differences
 
     @staticmethod
     def w_of_v(v, cm):
@@ -291,8 +329,241 @@ class _Model:
     def map_guess(self, other: "_Model", s, y):
         """A solution y of ``other`` (another depth or drive) as a guess for this model:
         keep T(s) and w(s), recompute u and zeta."""
-        T = other.local(s, y[0])[2]
+        T = other.local_y(s, y)[2]
         u = self.u_isothermal(s, T)
         h = self.local(s, u)[3]
         z = np.concatenate(([0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(s))))
         return np.vstack((u, y[1], z))
+
+
+class _AnisotropicModel(_Model):
+    r"""The bed with two temperatures, ``T_z`` (vertical) and ``T_x = T_y``, ``T = (T_z +
+    2 T_x)/3`` (closure option ``anisotropy``).  Unknowns ``(u, v, zeta, X, M)``: the three
+    of :class:`_Model`, the anisotropy ``X = T_z / T`` and the reduced traceless third
+    moment ``M = m3 h / (k T)``, ``m3 = Q_zzz - (6/5) q`` (``Q_zzz = m <c_z^3>`` n, the
+    vertical flux of ``m c_z^2``).
+
+    The moment equations of the steady column (no mean flow), the kinetic moments closed
+    by a Gaussian with the two temperatures (Grad, Commun. Pure Appl. Math. 2, 331 (1949),
+    anisotropic form), derived here:
+
+    - hydrostatics balances the vertical stress ``P_zz = n T (X + zc G)`` (kinetic part
+      ``n T_z``, collisional part as in the isotropic set);
+    - the ``c_z^3`` and ``c_x^2 c_z`` moments: with ``d(n T_z)/dz = -n m g`` the gravity
+      terms cancel and the fluxes are driven by gradients of the temperatures alone,
+      ``(n T_z/m) d(3 T_z + 2 T_x)/dz / 2 = -nu_q q`` and
+      ``(6/5)(n T_z/m) d(T_z - T_x)/dz = -nu_m m3``: so the heat flux is
+      ``q = -kappa_k X d[(3 + 2X) T/5]/dz - kappa_c dT/dz - mu dn/dz`` (``kappa_k`` the
+      kinetic part ``kappa0 (A0/g0 + A1 eta)``, the isotropic case ``X = 1`` is the
+      published law) and ``m3 = -(9/5)(n T X/(m nu_m)) d[(X - 1) T]/dz`` (the linear,
+      gravity-free form is the third moment of Struchtrup & Torrilhon's regularised
+      13-moment equations, Phys. Fluids 15, 2668 (2003)), with ``nu_m = (3/2) nu_eta``,
+      the ratio of the relaxation rates of the traceless third moment and the shear stress
+      for Maxwell molecules (Truesdell & Muncaster, "Fundamentals of Maxwell's kinetic
+      theory", 1980), a choice from theory.  In a dense gas collisional transfer carries
+      this flux too; it is taken enhanced as the heat flux is, by ``kappa / kappa_kin``
+      (``kappa_kin = kappa0 A0/g0`` the purely kinetic conductivity), an assumption by
+      analogy with Enskog's transport coefficients (by kinetic transport alone the
+      anisotropy made at a dense floor cannot leave it: ``X`` would exceed 3, ``T_x < 0``);
+    - the traceless ``zz`` moment: ``d((8/15) q + m3)/dz = -nu_eta n T (X - 1)`` with the
+      shear-stress collision frequency ``nu_eta = g0 nu_eta*(e) nu0`` of
+      :func:`garzo_dufty.nu_eta_star`, ``nu0 = (16/5) n d^2 sqrt(pi T/m)``, and
+      ``dq/dz = -gamma``.  Where ``m3``'s gradient is negligible this is the local Grad
+      excess ``X = 1 + a`` of :func:`garzo_dufty.normal_stress_coefficient`.
+
+    Boundary conditions, both derived: the smooth floor changes only ``c_z``, so no flux of
+    ``m c_x^2`` crosses it, ``Q_xxz(0) = 0``, hence ``Q_zzz(0) = 2 q(0)`` and
+    ``m3(0) = (4/5) q(0)``; at the cut ``m3 = 0`` (no gas above).  The floor flux is the
+    exact phase average over a Maxwellian of the floor's own vertical temperature
+    ``X(0) T(0)`` (it depends on the vertical velocities only).  In the collisionless top
+    ``nu_eta -> 0`` and ``X`` freezes: the isothermal anisotropic atmosphere, an exact
+    collisionless steady state.  ``w = -d ln T/ds`` solves the linear relation of ``v`` to
+    ``(w, dX/ds)``; ``dX/ds = (X - 1) w - beta M``.
+    """
+
+    ncomp = 5
+    scaled = (1, 4)
+    # the floor's Knudsen layer of X is thin: nodes there from the start save solve_bvp
+    # refinement sweeps
+    floor_mesh_share = 4.0 / 3.0
+
+    def __init__(self, bed, cl, depth=None, drive_scale=1.0):
+        super().__init__(bed, cl, depth, drive_scale)
+        ee = cl.effective_e(bed.e)
+        nue = float(_gd.nu_eta_star(ee))
+        # dX/ds = (X - 1) w - beta M from the m3 law: beta = (5/9) nu_m k_kin / (n sqrt(T) X)
+        # in model units (M is reduced with k, the law carries k/k_kin), and with
+        # nu_m = (3/2) g0 nu_eta* nu0, k_kin/sqrt(T) = kA0/g0 the powers of eta, T, g0 cancel
+        self.beta_c = (8.0 * _SQRT_PI / 3.0) * nue * self.kA0
+        self.relax_c = 576.0 / (5.0 * math.pi * _SQRT_PI) * nue
+        self.X_bulk = self.z0  # the local (Grad) limit, used by the guesses
+
+    def local(self, s, u, X=None):
+        return self._local_at(self._u_parts(s, u), self.z0 if X is None else X)
+
+    def _u_parts_memo(self, s, u):
+        """_u_parts, the last value kept per mesh size: solve_bvp alternates between the
+        nodes and the interval midpoints, one entry for each."""
+        memo = self.__dict__.setdefault("_u_memo", {})
+        m = memo.get(s.shape)
+        if m is not None and np.array_equal(m[1], u) and np.array_equal(m[0], s):
+            return m[2]
+        out = self._u_parts(s, u)
+        memo[s.shape] = (s.copy(), u.copy(), out)
+        return out
+
+    def local_y(self, s, y):
+        return self.local(s, y[0], y[3])
+
+    def vertical_temperature_ratio(self, s, y):
+        return np.asarray(y[3], dtype=float)
+
+    def _terms(self, s, y):
+        """local(s, u, X) and the anisotropic coefficients, reused when called again at the
+        same (s, u, X) (v, zeta and M do not enter them); the last value kept per mesh size,
+        as in :meth:`_u_parts_memo`."""
+        u, X = y[0], y[3]
+        memo = self.__dict__.setdefault("_terms_memo", {})
+        m = memo.get(s.shape)
+        if (m is not None and np.array_equal(m[1], u) and np.array_equal(m[2], X)
+                and np.array_equal(m[0], s)):
+            return m[3]
+        out = self._terms_of(s, u, X)
+        memo[s.shape] = (s.copy(), u.copy(), X.copy(), out)
+        return out
+
+    def _terms_of(self, s, u, X):
+        parts = self._u_parts_memo(s, u)  # the Jacobian's X perturbation keeps u
+        g = parts[2]
+        eta, eps, T, h, kt, ghk, D, lk, cm = self._local_at(parts, X)
+        ka = self.kA0 / g + self.kA1 * eta  # kinetic part of k / sqrt(T)
+        kx = ka / kt
+        Z = h / T
+        Kw = kx * X * (3.0 + 2.0 * X) / 5.0 + (1.0 - kx)
+        Kx = 0.4 * X * kx - cm / Z
+        beta = self.beta_c / X
+        relax = self.relax_c * eta * eta * g * (X - 1.0) * h * h / kt
+        return eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax
+
+    def _w_and_dX(self, y, t):
+        eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax = t
+        v, X, M = y[1], y[3], y[4]
+        w = (v - cm - Kx * beta * M) / (Kw - Kx * (X - 1.0) - cm)
+        return w, (X - 1.0) * w - beta * M
+
+    def rhs(self, s, y):
+        y = y.copy()
+        y[1] *= self.wref
+        y[4] *= self.wref
+        t = self._terms(s, y)
+        eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax = t
+        w, dX = self._w_and_dX(y, t)
+        du = (w - 1.0 - dX / Z) / D
+        common = 1.5 * w - 1.0 - eps * du * (1.0 + lk)
+        dv = -ghk + y[1] * common
+        dM = (8.0 / 15.0) * ghk - relax + y[4] * common
+        return np.vstack((du, dv / self.wref, h, dX, dM / self.wref))
+
+    def rhs_jac(self, s, y):
+        """d rhs / d y (solve_bvp's ``fun_jac``): the columns of v and M analytically (the
+        right-hand side is bilinear in them at fixed u, X), that of zeta zero, those of u
+        and X by forward differences with solve_bvp's own step."""
+        f0 = self.rhs(s, y)
+        n, m = y.shape
+        jac = np.zeros((n, n, m))
+        yy = y.copy()
+        yy[1] *= self.wref
+        yy[4] *= self.wref
+        t = self._terms(s, yy)
+        eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax = t
+        v, X, M = yy[1], yy[3], yy[4]
+        den = Kw - Kx * (X - 1.0) - cm
+        w, dX = self._w_and_dX(yy, t)
+        du = (w - 1.0 - dX / Z) / D
+        common = 1.5 * w - 1.0 - eps * du * (1.0 + lk)
+        for j, dw in ((1, 1.0 / den), (4, -Kx * beta / den)):
+            ddX = (X - 1.0) * dw - (beta if j == 4 else 0.0)
+            ddu = (dw - ddX / Z) / D
+            dc = 1.5 * dw - eps * (1.0 + lk) * ddu
+            # rows in the solver's scaling: v and M are seen divided by wref
+            jac[0, j] = ddu * self.wref
+            jac[3, j] = ddX * self.wref
+            jac[1, j] = v * dc + (common if j == 1 else 0.0)
+            jac[4, j] = M * dc + (common if j == 4 else 0.0)
+        # X before u: the X perturbation reuses the memo of the u-only parts
+        for j in (3, 0):
+            step = np.sqrt(np.finfo(float).eps) * (1.0 + np.abs(y[j]))
+            yp = y.copy()
+            yp[j] += step
+            jac[:, j] = (self.rhs(s, yp) - f0) / step
+        return jac
+
+    def floor_anisotropy(self, T0, e_w=None):
+        return self.X_bulk
+
+    def floor_flux_y(self, ya, e_w=None):
+        T0 = float(self.local_y(np.zeros(1), ya[:, None])[2][0])
+        return self.floor_flux(T0 * float(ya[3]), e_w)
+
+    def floor_anisotropy_y(self, ya):
+        return float(ya[3])
+
+    def _floor_flux(self, Tz, ew):
+        """Exact flux at the floor's vertical temperature ``Tz`` (the argument here)."""
+        if not (math.isfinite(Tz) and Tz > 0.0):
+            return float("nan")
+        sig = math.sqrt(Tz)
+        return self.Nh * sig * float(_phase_average(self.Awh / sig, ew))
+
+    def bc(self, ya, yb):
+        key = (float(ya[0]), float(ya[3]))
+        if self._bc_memo[0] != key:
+            eta, eps, T, h, kt, *_ = self.local(np.zeros(1), ya[:1], ya[3:4])
+            T0 = T[0]
+            self._bc_memo = (key, self.floor_flux(T0 * ya[3]) * h[0] / (kt[0] * T0 ** 1.5))
+        vb = self._bc_memo[1] / self.wref
+        return np.array([ya[1] - vb, yb[1], ya[2], ya[4] - 0.8 * ya[1], yb[4]])
+
+    def flux(self, s, y):
+        eta, eps, T, h, kt, *_ = self.local_y(s, y)
+        return y[1] * kt * T ** 1.5 / h
+
+    def flux_parts(self, s, y):
+        t = self._terms(s, y)
+        eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax = t
+        w, dX = self._w_and_dX(y, t)
+        scale = kt * T ** 1.5 / h
+        q = y[1] * scale
+        qn = -cm * (w - 1.0 - dX / Z) * scale  # -mu dn/dz
+        return q, q - qn, qn
+
+    def _extend(self, s, y3):
+        """(u, v, zeta) -> (u, v, zeta, X, M) at the local Grad limit: X = 1 + a and the M
+        that keeps it there (dX/ds = 0)."""
+        X = np.full_like(s, self.X_bulk)
+        cm = self.local(s, y3[0], X)[8]
+        w = self.w_of_v(y3[1], cm)
+        return np.vstack((y3, X, (X - 1.0) * w * X / self.beta_c))
+
+    def guess(self, s):
+        return self._extend(s, super().guess(s))
+
+    def guess_quasi_steady(self, s):
+        y = super().guess_quasi_steady(s)
+        return None if y is None else self._extend(s, y)
+
+    def map_guess(self, other, s, y):
+        T = other.local_y(s, y)[2]
+        X = y[3] if y.shape[0] == 5 else np.full_like(s, self.X_bulk)
+        u = self.u_isothermal(s, T)  # at the bulk's X: a guess
+        h = self.local(s, u, X)[3]
+        z = np.concatenate(([0.0], np.cumsum(0.5 * (h[1:] + h[:-1]) * np.diff(s))))
+        M = y[4] if y.shape[0] == 5 else 0.8 * y[1]
+        return np.vstack((u, y[1], z, X, M))
+
+
+def make_model(bed: Bed, cl: Closure, depth: float | None = None,
+               drive_scale: float = 1.0) -> _Model:
+    """The model of ``bed`` with closure ``cl``: two temperatures with ``cl.anisotropy``."""
+    cls = _AnisotropicModel if cl.anisotropy else _Model
+    return cls(bed, cl, depth, drive_scale)

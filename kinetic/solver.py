@@ -17,7 +17,10 @@ point where the profile relaxes to the barometric one and ``z(s)`` grows linearl
 log-singular in ``x``), so ``z`` is solved for together with the rest, and the
 conservation checks after solving are genuine integrals over ``z``.
 
-Unknowns, why they are chosen and the first-order system: :class:`kinetic.model._Model`.
+Unknowns, why they are chosen and the first-order system: :class:`kinetic.model._Model`;
+with the closure option ``anisotropy`` two more, the anisotropy ``T_z / T`` and the traceless
+third moment, whose conditions are ``m3 = (4/5) q`` at the floor (the floor keeps the
+horizontal velocities) and ``m3 = 0`` at the cut (:class:`kinetic.model._AnisotropicModel`).
 
 The upper condition.  ``J -> 0`` as ``x -> 1`` is the exact energy balance of the column
 above (it holds only the dissipation of a vanishing number of particles), so it is imposed
@@ -52,19 +55,19 @@ from scipy.interpolate import CubicHermiteSpline
 from .closures import FloorFluxModel, PressureModel, get_closure
 from .inputs import (Bed, KineticError, NoSteadyStateError, Options, PlugError, Solution,
                      SolverError, Status)
-from .model import _Model
+from .model import _Model, make_model
 
 __all__ = ["Status", "Bed", "Options", "Solution", "solve", "profile_at", "raise_for_status",
            "KineticError", "NoSteadyStateError", "PlugError", "SolverError", "COLUMNS"]
 
-COLUMNS = ["z", "x", "n", "eta", "T", "P", "J", "gamma", "q", "q_T", "q_n"]
+COLUMNS = ["z", "x", "n", "eta", "T", "P", "J", "gamma", "q", "q_T", "q_n", "T_z"]
 
 
 # ------------------------------------------------------------------ solving
 
 
-def _initial_mesh(S, n):
-    a = np.geomspace(1e-4, 1.0, n // 3)
+def _initial_mesh(S, n, floor_share=1.0 / 3.0):
+    a = np.geomspace(1e-4, 1.0, int(n * floor_share))
     b = np.linspace(0.0, S, n - n // 3)
     return np.unique(np.concatenate((a, b, [0.0, S])))
 
@@ -87,38 +90,40 @@ def _remesh(sol, n):
 
 
 def _bvp(model, s, y, opts):
-    """solve_bvp on unscaled y = (u, w, zeta); the solver sees w / wref."""
+    """solve_bvp on unscaled y (rows as in the model's rhs); the solver sees the flux rows
+    (``model.scaled``) divided by wref."""
     wmax = float(np.max(np.abs(y[1])))
     model.wref = wref = min(1.0, wmax) if wmax > 1e-8 else 1.0
     ys = y.copy()
-    ys[1] /= wref
+    rows = list(model.scaled)
+    ys[rows] /= wref
     with np.errstate(all="ignore"):
-        sol = solve_bvp(model.rhs, model.bc, s, ys, tol=opts.tol, bc_tol=opts.bc_tol,
-                        max_nodes=opts.max_nodes)
-    sol.y[1] *= wref
-    sol.yp[1] *= wref
-    sol.sol.c[..., 1] *= wref  # PPoly coefficients: (4, intervals, components)
+        sol = solve_bvp(model.rhs, model.bc, s, ys, fun_jac=model.rhs_jac, tol=opts.tol,
+                        bc_tol=opts.bc_tol, max_nodes=opts.max_nodes)
+    sol.y[rows] *= wref
+    sol.yp[rows] *= wref
+    sol.sol.c[..., rows] *= wref  # PPoly coefficients: (4, intervals, components)
     return sol
 
 
 def _solve_core(bed, cl, opts, guess=None):
     """Solve one bed.  Returns (model, sol, info); sol may be unconverged."""
     S = -math.log(opts.delta)
-    model = _Model(bed, cl)
+    model = make_model(bed, cl)
     info = {"continuation_steps": 0, "attempts": 0, "guess": "isothermal"}
     if guess is not None:
         gsol = guess
         if abs(gsol.s[-1] - S) < 1e-12:
             s, gy = _remesh(gsol, 4 * opts.n_initial)
             same = gsol.bed.depth == bed.depth and gsol.closure == cl
-            other = _Model(gsol.bed, gsol.closure)
+            other = make_model(gsol.bed, gsol.closure)
             y = gy if same else model.map_guess(other, s, gy)
             sol = _bvp(model, s, y, opts)
             info["attempts"] += 1
             info["guess"] = "previous solution"
             if sol.status == 0:
                 return model, sol, info
-    s = _initial_mesh(S, opts.n_initial)
+    s = _initial_mesh(S, opts.n_initial, model.floor_mesh_share)
     y_iso = model.guess(s)
     # optical depth of the isothermal guess: how many e-folds T would lose at the local
     # conduction-dissipation rate; a deep one means a plug-type profile
@@ -144,7 +149,7 @@ def _solve_core(bed, cl, opts, guess=None):
     start = min(0.25 * target, 0.5)
     nstep = max(2, int(math.ceil(math.log(target / start) / math.log(1.5))))
     depths = np.geomspace(start, target, nstep + 1)
-    cur = _Model(bed, cl, depth=depths[0])
+    cur = make_model(bed, cl, depth=depths[0])
     sc = _bvp(cur, s, cur.guess(s), opts)
     info["attempts"] += 1
     if sc.status != 0:
@@ -153,7 +158,7 @@ def _solve_core(bed, cl, opts, guess=None):
     for dep in depths[1:]:
         for trial in (dep, None):
             step_to = dep if trial is not None else math.sqrt(cur.Nh * dep)
-            nxt = _Model(bed, cl, depth=step_to)
+            nxt = make_model(bed, cl, depth=step_to)
             sm, ym = _remesh(sc, 4 * opts.n_initial)
             sn = _bvp(nxt, sm, nxt.map_guess(cur, sm, ym), opts)
             info["attempts"] += 1
@@ -165,7 +170,7 @@ def _solve_core(bed, cl, opts, guess=None):
         cur, sc = nxt, sn
         info["continuation_steps"] += 1
         if cur.Nh < dep:  # took a half step: finish this one
-            nxt = _Model(bed, cl, depth=dep)
+            nxt = make_model(bed, cl, depth=dep)
             sm, ym = _remesh(sc, 4 * opts.n_initial)
             sn = _bvp(nxt, sm, nxt.map_guess(cur, sm, ym), opts)
             info["attempts"] += 1
@@ -193,7 +198,7 @@ def _integrals(model, sol):
     pts, wts = pts.ravel(), wts.ravel()
     y = sol.sol(pts)
     dz = sol.sol(pts, 1)[2]
-    eta, eps, T, h, kt, ghk, D, lk, cm = model.local(pts, y[0])
+    eta, eps, T, h, kt, ghk, D, lk, cm = model.local_y(pts, y)
     gam = ghk * kt * T ** 1.5 / (h * h)
     nh = (6.0 / math.pi) * eta
     return float(np.sum(wts * nh * dz)), float(np.sum(wts * gam * dz))
@@ -204,11 +209,10 @@ def _checks(model, sol, opts):
     mass, diss = _integrals(model, sol)
     J = model.flux(sol.x, sol.y)
     y0 = sol.y[:, 0]
-    T0 = float(model.local(np.zeros(1), y0[:1])[2][0])
-    jb = model.floor_flux(T0)
+    jb = model.floor_flux_y(y0)
     above = model.Nh * math.exp(-S)  # particles above the cut: P(cut) / (m g)
     # relative to the floor flux, or to its gross gain when gain and loss cancel (e = 1)
-    ref = max(abs(jb), abs(model.floor_flux(T0, e_w=1.0)))
+    ref = max(abs(jb), abs(model.floor_flux_y(y0, e_w=1.0)))
     return {
         "energy": abs(diss - (J[0] - J[-1])) / ref,  # int gamma dz vs J(0) - J(top)
         "energy_floor": abs(diss - jb) / ref,  # int gamma dz vs J_bottom(T0)
@@ -264,7 +268,7 @@ def _table(model, sol, bed):
 
 def _frame(model, s, y, bed):
     d, m, g = bed.d, bed.m, bed.g
-    eta, eps, T, h, kt, ghk, D, lk, cm = model.local(s, y[0])
+    eta, eps, T, h, kt, ghk, D, lk, cm = model.local_y(s, y)
     Js = m * g ** 1.5 * d ** -1.5
     J, qT, qn = model.flux_parts(s, y)
     gam = ghk * kt * T ** 1.5 / (h * h)
@@ -280,6 +284,7 @@ def _frame(model, s, y, bed):
         "q": J * Js,
         "q_T": qT * Js,
         "q_n": qn * Js,
+        "T_z": model.vertical_temperature_ratio(s, y) * T * m * g * d,
     })
     return df
 
@@ -320,7 +325,10 @@ def solve(*, N=None, N_A=None, d, m, e, e_w=1.0, A, f, g=9.81, Lx=None, Ly=None,
     columns ``z`` [m], ``x`` (fraction of particles below), ``n`` [m^-3], ``eta``, ``T``
     [J], ``P`` [Pa] (the vertical stress), ``J`` [W/m^2] (the upward energy flux),
     ``gamma`` [W/m^3], ``q`` [W/m^2] (the heat flux, equal to ``J``) and its two parts
-    ``q_T = -kappa dT/dz`` and ``q_n = -mu dn/dz`` (0 for the Fourier-law sets), and
+    ``q_T = -kappa dT/dz`` and ``q_n = -mu dn/dz`` (0 for the Fourier-law sets; with
+    ``anisotropy`` ``q_T`` is the whole temperature-driven part), ``T_z`` [J] (the vertical
+    temperature: ``T`` for isotropic sets, ``(1 + a) T`` with the normal stress, solved with
+    ``anisotropy``), and
     ``attrs``: ``status``
     (:class:`Status`), ``success``, ``message``, ``converged`` (solve_bvp converged),
     ``residuals`` (post-solve checks, relative), ``nodes``, ``closure``, ``inputs``,
@@ -442,10 +450,16 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
         notes.append(f"A omega / sqrt(T0/m) = {nu0:.3g} > 0.2: the small-amplitude floor flux "
                      f"is off by about nu0^2/8 = {100 * nu0 ** 2 / 8:.2g}% (more beyond "
                      "nu0 ~ 1); use a closure with floor_flux='exact'")
+    X = df["T_z"].to_numpy() / np.where(T > 0, T, np.nan) if len(df) else np.ones(1)
+    if cl.anisotropy and np.nanmax(X) >= 3.0:
+        i = int(np.nanargmax(X))
+        notes.append(f"T_z/T = {X[i]:.3g} >= 3 at z = {df['z'].iloc[i]:.3g} m: T_x < 0 there, "
+                     "the two-temperature Gaussian closure is beyond its range (a nearly "
+                     "ballistic, strongly inelastic floor layer)")
     if notes:
         msg += "; note: " + "; ".join(notes)
     attrs.update(nu0=nu0, notes=notes,
-        floor_anisotropy=float(model.floor_anisotropy(T[0] / (bed.m * bed.g * bed.d)))
+        floor_anisotropy=float(model.floor_anisotropy_y(sol.y[:, 0]))
         if T[0] > 0 and math.isfinite(T[0]) else float("nan"),
         status=status, success=status is Status.CONVERGED, converged=bool(converged),
         message=msg, residuals=res, nodes=int(len(sol.x)), plug=plug,
@@ -497,6 +511,6 @@ def profile_at(df, x) -> pd.DataFrame:
     s = -np.log1p(-x)
     if np.any(s < 0) or np.any(s > sol.s[-1] * (1 + 1e-12)):
         raise ValueError(f"x must lie in [0, {-math.expm1(-sol.s[-1]):.8g}]")
-    model = _Model(sol.bed, sol.closure)
+    model = make_model(sol.bed, sol.closure)
     spl = CubicHermiteSpline(sol.s, sol.y, sol.yp, axis=1)
     return _frame(model, s, spl(s), sol.bed)

@@ -169,7 +169,9 @@ def _has_closure(name):
 # short version of tests/kinetic/test_kinetic_vs_ed.py (slow, which also tests "better than
 # lun" and records every miss): the published set meets it where the bed's top is not a
 # Knudsen gas heated by the Navier-Stokes mu term; the set with mu weighted by the exobase
-# factor everywhere but at e 0.8 / 2 layers (anisotropic bulk, wall contact layer).
+# factor everywhere but at e 0.8 / 2 layers (anisotropic bulk, wall contact layer); the
+# two-temperature set everywhere but at e 0.8 (1 layer: T in the rarefied top; 2 layers: n
+# in the floor's contact layer).
 ISSUE_15 = {
     "garzo_dufty": {"e0.95_L1": None, "e0.95_L2": None, "e0.90_L2": None,
                     "e0.90_L1": "T 0.141: the Navier-Stokes mu heats the rarefied top",
@@ -179,6 +181,12 @@ ISSUE_15 = {
                             "e0.90_L2": None, "e0.80_L1": None,
                             "e0.80_L2": "T 0.186, n 0.178: bulk anisotropy (ED T_z/T 1.15-1.2), "
                                         "the hard-wall contact layer at the floor"},
+    "garzo_dufty_anisotropic": {"e0.95_L1": None, "e0.95_L2": None, "e0.90_L1": None,
+                                "e0.90_L2": None,
+                                "e0.80_L1": "T 0.122: the weighted mu lifts T 17% in the "
+                                            "rarefied top (ED isothermal there)",
+                                "e0.80_L2": "n 0.169: ED's hard-wall contact layer at the floor "
+                                            "(n averaged over one diameter: 0.097)"},
 }
 
 
@@ -199,6 +207,27 @@ def test_issue_15_tolerances(closure, case, miss):
     assert r["status"] == "CONVERGED"
     # the tolerances are the issue's; the errors' bootstrap SE is 0.001-0.006
     assert r["err_T"] <= 0.10 and r["err_n"] <= 0.15, (r["err_T"], r["err_n"])
+
+
+# issue 15: where ED shows a temperature minimum (e0.95 L2 at 10.1 +- 0.8 cm, e0.80 L2 at
+# 5.3 +- 0.3 cm among the asserted cases), the theory's within one diameter of it
+T_MINIMUM = {"garzo_dufty_anisotropic": {
+    "e0.80_L2": None,
+    "e0.95_L2": "8.3 cm against ED's 10.1 cm (1.5 d): the mu-driven rise above the minimum "
+                "starts too low in the rarefied top"}}
+
+
+@needs_tables
+@pytest.mark.parametrize("closure, case, miss", [
+    pytest.param(cl, case, miss, marks=[pytest.mark.xfail(strict=True, reason=miss)] if miss else [],
+                 id=f"{cl}-{case}")
+    for cl, cases in T_MINIMUM.items() for case, miss in cases.items()])
+def test_issue_15_temperature_minimum(closure, case, miss):
+    if not _has_closure(closure):
+        pytest.skip(f"kinetic has no closure {closure!r}")
+    r = _issue_15_errors(closure).loc[case]
+    assert np.isfinite(r["z_Tmin_ed"]), "ED has a minimum in this case"
+    assert r["dz_Tmin_d"] <= 1.0, (r["z_Tmin_kin"], r["z_Tmin_ed"])
 
 
 # ------------------------------------------------------------------ reproducibility
