@@ -531,9 +531,9 @@ def _finish(i, t, best, kind, partner, pcnt, X, V, RIDE, R, CC, fp, ip, GF, GI,
 
 
 @njit(inline="always")
-def predict(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
-            EVT, EVK, EVP, EVC, TREE, TT, PT, PP, PC, PK, CNTR):
-    """Schedule sphere i's next event (i is at time t). k = -1: full scan of the 27 cells, whose
+def predict(i, t, k, up, arrays):
+    """Schedule sphere i's next event (i is at time t) in the run ``arrays`` (a
+    ``_packing.LoopArrays``). k = -1: full scan of the 27 cells, whose
     best pair event is also kept as i's candidate (PT, PP, PC, PK). k = 0..2: i has just crossed
     into a new cell along axis k (upwards if up).
 
@@ -543,8 +543,12 @@ def predict(i, t, k, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI,
     scanned. A stale candidate, or one computed with a riding partner (horizon-limited), forces a
     full scan.
 
-    Inlined at its one call site in the event loop: an out-of-line call would pass 25 arrays
-    (about 175 scalars) per prediction."""
+    Inlined at its call sites (an out-of-line call would copy the record per prediction)."""
+    a = arrays
+    X, V, TP, RIDE, R, CNT, CC, HEAD, NXT = a.X, a.V, a.TP, a.RIDE, a.R, a.CNT, a.CC, a.HEAD, a.NXT
+    fp, ip, GF, GI, CNTR = a.fp, a.ip, a.GF, a.GI, a.CNTR
+    EVT, EVK, EVP, EVC, TREE, TT = a.EVT, a.EVK, a.EVP, a.EVC, a.TREE, a.TT
+    PT, PP, PC, PK = a.PT, a.PP, a.PC, a.PK
     pk = PK[i]
     if k >= 0 and (pk < 0 or RIDE[i] or (pk == K_PAIR and CNT[PP[i]] != PC[i])):
         k = -1

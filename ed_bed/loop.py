@@ -30,6 +30,7 @@ import math
 import numpy as np
 
 from ._jit import borrow, njit
+from ._packing import LoopArrays
 from .calendar import tree_build, tree_min
 from .engine import (C_TRACE, C_TRACE_LOST, C_CELL, C_EVENTS, C_FLOOR, C_LID, C_PP, C_RECHECK, C_RIDE, C_STALE, C_TAKEOFF,
                      C_TC, C_WIN, F_A, F_BETA, F_BW, F_EW, F_G, F_LP0, F_LP1, F_MU, F_MUW, F_OVTOL,
@@ -62,8 +63,7 @@ def init_calendar(t, arrays):
         EVT[i] = np.inf
     tree_build(TREE, TT, EVT, n, ip[I_P])
     for i in range(n):
-        predict(i, t, -1, 0, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip, GF, GI, EVT, EVK, EVP, EVC, TREE, TT,
-                PT, PP, PC, PK, CNTR)
+        predict(i, t, -1, 0, arrays)
 
 
 @njit
@@ -247,6 +247,10 @@ def run_events(t_end, arrays):
     diag = borrow(arrays.diag)
     TRF = borrow(arrays.TRF)
     TRI = borrow(arrays.TRI)
+    # the borrowed views as one record, for the inlined predictions
+    views = LoopArrays(X, V, W, TP, TL, RIDE, R, M, INER, CNT, CC, CELL, HEAD, NXT, PRV, fp, ip, GF,
+                      GI, EVT, EVK, EVP, EVC, TREE, TT, PT, PP, PC, PK, LED, CNTR, DH, DE, SH, SE,
+                      WC, diag, clock, TRF, TRI)
     n = ip[I_N]
     p = ip[I_P]
     tc = fp[F_TC]
@@ -372,8 +376,7 @@ def run_events(t_end, arrays):
             who = i if q == 0 else second
             if who < 0:
                 break
-            predict(who, t, axis if q == 0 else -1, up, X, V, TP, RIDE, R, CNT, CC, HEAD, NXT, fp, ip,
-                    GF, GI, EVT, EVK, EVP, EVC, TREE, TT, PT, PP, PC, PK, CNTR)
+            predict(who, t, axis if q == 0 else -1, up, views)
         if check and second >= 0:
             for q in (i, second):
                 ov = _overlap_check(q, t, X, V, TP, RIDE, R, CC, HEAD, NXT, fp, GF, GI, diag)
