@@ -164,7 +164,8 @@ class Options:
 class Solution:
     """The collocation solution behind a profile table (``attrs["solution"]``): mesh ``s``
     (= -ln(1 - x)), unknowns ``y`` = (logit(eta/eta_max), -d ln T/ds, z/d) and their
-    derivatives ``yp``, with the bed and closure.  Compares by identity, so that pandas
+    derivatives ``yp``, with the bed and closure, and solve_bvp's relative rms residual on
+    each mesh interval ``rms`` (None if unknown).  Compares by identity, so that pandas
     can compare attrs."""
 
     s: np.ndarray
@@ -172,3 +173,4 @@ class Solution:
     yp: np.ndarray
     bed: Bed
     closure: Closure
+    rms: np.ndarray | None = None

@@ -39,7 +39,9 @@ Initial guesses: the isothermal profile whose dissipation balances the floor inp
 when its "optical depth" (the integral of the local conduction-dissipation decay rate of
 T) exceeds 5, a quasi-steady plug-type profile; the other one if the first fails; then
 continuation in depth (N_A d^2) from a shallow bed.  ``solve(..., guess=previous)`` and
-``sweep`` start from a neighbouring solution instead.
+``sweep`` start from a neighbouring solution instead, on a mesh built from its collocation
+residuals (:func:`_remesh_residual`), so that a neighbour usually converges in one
+solve_bvp iteration.
 """
 
 from __future__ import annotations
@@ -89,6 +91,25 @@ def _remesh(sol, n):
     return snew, CubicHermiteSpline(s, y, yp, axis=1)(snew)
 
 
+def _remesh_residual(sol, tol, target=0.5, grow=2.0):
+    """A mesh on which the collocation residual of ``sol`` (a :class:`Solution` with its
+    ``rms``) would be about ``target * tol`` everywhere, with the solution on it.
+    solve_bvp's residual is that of the derivative of its fourth-order cubic, so it falls
+    like ``h^3`` (tested): interval ``i`` asks for the step ``h_i (target tol / r_i)^(1/3)``,
+    grown at most ``grow``-fold per remesh, since a tiny residual is also rounding noise.
+    A neighbouring bed then converges on this mesh in one solve_bvp iteration instead of
+    several rounds of interval bisection, and the node count follows the solution instead
+    of growing along a sweep (solve_bvp never removes nodes)."""
+    s, r = sol.s, np.maximum(sol.rms, 1e-300)
+    fac = np.minimum(np.cbrt(target * tol / r), grow)
+    cum = np.concatenate(([0.0], np.cumsum(1.0 / fac)))
+    n = max(int(math.ceil(cum[-1])), 2)
+    snew = np.interp(np.linspace(0.0, cum[-1], n + 1), cum, s)
+    snew[0], snew[-1] = s[0], s[-1]
+    snew = np.unique(snew)
+    return snew, CubicHermiteSpline(s, sol.y, sol.yp, axis=1)(snew)
+
+
 def _bvp(model, s, y, opts):
     """solve_bvp on unscaled y (rows as in the model's rhs); the solver sees the flux rows
     (``model.scaled``) divided by wref."""
@@ -114,7 +135,8 @@ def _solve_core(bed, cl, opts, guess=None):
     if guess is not None:
         gsol = guess
         if abs(gsol.s[-1] - S) < 1e-12:
-            s, gy = _remesh(gsol, 4 * opts.n_initial)
+            s, gy = (_remesh_residual(gsol, opts.tol) if gsol.rms is not None
+                     else _remesh(gsol, 4 * opts.n_initial))
             same = gsol.bed.depth == bed.depth and gsol.closure == cl
             other = make_model(gsol.bed, gsol.closure)
             y = gy if same else model.map_guess(other, s, gy)
@@ -389,6 +411,7 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
     try:
         with np.errstate(all="ignore"):
             model, sol, info = _solve_core(bed, cl, opts, gs)
+            info["bvp_iterations"] = int(sol.niter)  # of the last solve_bvp call
             converged = sol.status == 0 and model.Nh == bed.depth
             df = _table(model, sol, bed)
             res = _checks(model, sol, opts)
@@ -467,7 +490,8 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
         eta_max=float(eta.max()), J_bottom=float(df["J"].iloc[0]),
         z_top=float(df["z"].iloc[-1]), solver_info=info, bvp_status=int(sol.status),
         wall_time=time.perf_counter() - t_start,
-        solution=Solution(sol.x.copy(), sol.y.copy(), sol.yp.copy(), bed, cl)
+        solution=Solution(sol.x.copy(), sol.y.copy(), sol.yp.copy(), bed, cl,
+                          sol.rms_residuals.copy())
         if converged else None,
     )
     df.attrs.update(attrs)

@@ -195,6 +195,57 @@ def test_guess_reuse(fluid):
     assert again.attrs["T_floor"] > fluid.attrs["T_floor"]
 
 
+@pytest.mark.parametrize("bed", [FLUID, {**PAPER, "A": 1e-3, "f": 100.0,
+                                         "closure": "garzo_dufty_anisotropic"}],
+                         ids=["lun-fluid", "anisotropic-plug"])
+def test_restart_from_own_solution_needs_no_refinement(bed):
+    """The residual-based restart mesh: the collocation residual falls like h^4, so on the
+    mesh that asks for half the tolerance the same bed converges in one solve_bvp iteration
+    (no node added), with no more nodes than the bisection-refined first solve, and the
+    profile agrees with the first solve to the discretisation error (tol = 1e-6, checked
+    at 1e-5 on a common grid)."""
+    first = kinetic.solve(**bed)
+    again = kinetic.solve(**bed, guess=first)
+    info = again.attrs["solver_info"]
+    assert info["guess"] == "previous solution" and info["bvp_iterations"] == 1
+    assert np.max(again.attrs["solution"].rms) <= 1e-6
+    assert again.attrs["nodes"] <= first.attrs["nodes"]
+    x = np.linspace(0, 0.999, 200)
+    np.testing.assert_allclose(kinetic.profile_at(again, x)["T"],
+                               kinetic.profile_at(first, x)["T"], rtol=1e-5)
+
+
+def test_collocation_residual_falls_like_h_cubed():
+    """The law the restart mesh is built on: solve_bvp's rms residual (of the derivative
+    of its fourth-order cubic) falls like h^3, so halving every interval of a converged
+    mesh divides it by 8 (median log2 ratio 3 within 0.1 over intervals above 1e-8)."""
+    from scipy.interpolate import CubicHermiteSpline
+    from kinetic.solver import _bvp
+    from kinetic.model import make_model
+    first = kinetic.solve(**FLUID)
+    sol = first.attrs["solution"]
+    model, opts = make_model(sol.bed, sol.closure), kinetic.Options()
+    spl = CubicHermiteSpline(sol.s, sol.y, sol.yp, axis=1)
+    half = np.sort(np.concatenate((sol.s, 0.5 * (sol.s[1:] + sol.s[:-1]))))
+    coarse, fine = _bvp(model, sol.s, spl(sol.s), opts), _bvp(model, half, spl(half), opts)
+    assert len(coarse.x) == len(sol.s) and len(fine.x) == len(half)  # no node added
+    r1, r2 = coarse.rms_residuals, fine.rms_residuals.reshape(-1, 2).max(axis=1)
+    sel = r1 > 1e-8
+    assert np.median(np.log2(r1[sel] / r2[sel])) == pytest.approx(3.0, abs=0.1)
+
+
+def test_sweep_continues_without_refinement_rounds():
+    """Along a continuation in A f (steps of 8%) each case starts on the residual mesh of
+    its neighbour: at most two solve_bvp iterations per case (one, plus one more when the
+    boundary residual is above bc_tol or a few intervals above tol), where a fresh mesh
+    needs four refinement rounds for the plug bed."""
+    out = kinetic.sweep(np.geomspace(0.8e-3, 1.6e-3, 10), 100.0, **PAPER,
+                        closure="garzo_dufty_anisotropic")
+    assert list(out.attrs["summary"]["status"]) == ["PLUG"] * 10
+    its = [p.attrs["solver_info"]["bvp_iterations"] for p in out.attrs["profiles"][1:]]
+    assert max(its) <= 2
+
+
 def test_sweep():
     A = np.array([1e-3, 2e-3, 1e-3, 0.5e-3])
     f = np.array([50.0, 25.0, 60.0, 100.0])
