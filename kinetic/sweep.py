@@ -3,21 +3,43 @@
 The model depends on A and f only through the floor velocity A omega (the paper's remark,
 section 3.2): the floor flux of eq. 23 is a function of A omega, and nothing else sees A
 or f.  So a sweep solves each distinct A f once, in increasing order, each solve starting
-from the previous drive's solution (continuation in driving strength), and cases sharing
-an A f share the profile.
+from the secant extrapolation in ln(A f) of the previous two drives' solutions
+(continuation in driving strength with a first-order predictor), and cases sharing an A f
+share the profile.
 """
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 import pandas as pd
+from scipy.interpolate import CubicHermiteSpline
 
 from .closures import get_closure
+from .inputs import Solution
 from .solver import COLUMNS, Bed, Options, solve
 
 __all__ = ["sweep"]
+
+
+def _predict(done, p):
+    """The guess for the drive ``p = ln(A f)`` from the last converged solves ``done``:
+    the last one, or, with two, their secant extrapolation in ``p`` on the last one's mesh
+    (a first-order predictor: the guess then misses the solution by O(step^2), the floor
+    condition included, so Newton converges within one solve_bvp iteration)."""
+    if not done:
+        return None
+    p1, s1 = done[-1]
+    if len(done) < 2 or s1.closure is not done[0][1].closure:
+        return s1
+    p0, s0 = done[0]
+    spl = CubicHermiteSpline(s0.s, s0.y, s0.yp, axis=1)
+    c = (p - p1) / (p1 - p0)
+    y = s1.y + c * (s1.y - spl(s1.s))
+    yp = s1.yp + c * (s1.yp - spl.derivative()(s1.s))
+    return Solution(s1.s, y, yp, s1.bed, s1.closure, s1.rms)
 
 
 def sweep(A, f, *, N=None, N_A=None, d, m, e, e_w=1.0, g=9.81, Lx=None, Ly=None,
@@ -50,16 +72,18 @@ def sweep(A, f, *, N=None, N_A=None, d, m, e, e_w=1.0, g=9.81, Lx=None, Ly=None,
     order = np.argsort(af, kind="stable")
     results: list = [None] * af.size
     shared = np.full(af.size, -1)
-    prev = None
+    done = []  # (ln A f, Solution) of the last two converged solves
     last_i = None
     for i in order:
         if last_i is not None and abs(af[i] - af[last_i]) <= rtol_af * max(af[i], 1e-300):
             results[i] = results[last_i]
             shared[i] = last_i
             continue
-        res = solve(A=A_arr[i], f=f_arr[i], guess=prev, **common)
-        if res.attrs.get("solution") is not None:
-            prev = res
+        res = solve(A=A_arr[i], f=f_arr[i], guess=_predict(done, math.log(af[i])),
+                    **common)
+        sol = res.attrs.get("solution")
+        if sol is not None:
+            done = (done + [(math.log(af[i]), sol)])[-2:]
         results[i] = res
         last_i = i
     frames, rows = [], []

@@ -234,16 +234,38 @@ def test_collocation_residual_falls_like_h_cubed():
     assert np.median(np.log2(r1[sel] / r2[sel])) == pytest.approx(3.0, abs=0.1)
 
 
+def test_sweep_predictor_is_second_order():
+    """The sweep's secant predictor in ln(A f): its miss of the next solution falls like
+    step^2 (ratio 4 when the step halves, within 0.5 for the O(step) correction), where the
+    previous solution alone misses by O(step) (ratio 2)."""
+    from scipy.interpolate import CubicHermiteSpline
+    from kinetic.sweep import _predict
+
+    def misses(step):
+        A = 1e-3 * np.exp(np.array([0.0, step, 2.0 * step]))
+        sols = [kinetic.solve(**{**FLUID, "A": a}).attrs["solution"] for a in A]
+        p = np.log(A * FLUID["f"])
+        guess = _predict([(p[0], sols[0]), (p[1], sols[1])], p[2])
+        true = CubicHermiteSpline(sols[2].s, sols[2].y, sols[2].yp, axis=1)(guess.s)
+        return (np.max(np.abs(guess.y[0] - true[0])),
+                np.max(np.abs(sols[1].y[0] - true[0])))
+
+    (p1, c1), (p2, c2) = misses(0.1), misses(0.05)
+    assert p1 / p2 == pytest.approx(4.0, abs=0.5)
+    assert c1 / c2 == pytest.approx(2.0, abs=0.25)
+    assert p2 < 0.05 * c2
+
+
 def test_sweep_continues_without_refinement_rounds():
-    """Along a continuation in A f (steps of 8%) each case starts on the residual mesh of
-    its neighbour: at most two solve_bvp iterations per case (one, plus one more when the
-    boundary residual is above bc_tol or a few intervals above tol), where a fresh mesh
-    needs four refinement rounds for the plug bed."""
+    """Along a continuation in A f (steps of 8%) each case starts from the secant predictor
+    on the residual mesh of its neighbour: one solve_bvp iteration per case (two allowed,
+    when a few intervals exceed tol), where a fresh mesh needs four refinement rounds for
+    the plug bed."""
     out = kinetic.sweep(np.geomspace(0.8e-3, 1.6e-3, 10), 100.0, **PAPER,
                         closure="garzo_dufty_anisotropic")
     assert list(out.attrs["summary"]["status"]) == ["PLUG"] * 10
     its = [p.attrs["solver_info"]["bvp_iterations"] for p in out.attrs["profiles"][1:]]
-    assert max(its) <= 2
+    assert max(its) <= 2 and its.count(1) >= len(its) - 1
 
 
 def test_sweep():
