@@ -8,56 +8,11 @@ printed wrongly: eq. 18's sign (``J = -k dT/dz``, J upward), eq. 20's denominato
 T^(3/2) / (sqrt(m) d)``) and eq. 23, a pressure as printed (see :func:`floor_flux_small`).
 
 A :class:`Closure` is a frozen choice of one model for each of: the radial distribution
-at contact ``g0``, the pressure (compressibility ``Z = P / (n T)``), the dissipation and
-the floor flux.  Named sets (``CLOSURE_SETS``, see :func:`get_closure`):
-
-``paper``
-    the paper's choices, dimensionally corrected: Carnahan-Starling ``g0`` (eq. 19), the
-    elastic Carnahan-Starling pressure (eq. 20 with its denominator corrected to
-    ``(1 - eta)^3``), Enskog conductivity (eq. 19), dissipation with ``(1 - e)`` (eq. 21),
-    small-amplitude floor flux (corrected eq. 23).  Taken literally this predicts a plug for
-    the paper's own bed (a frozen plug under a hot floor layer).
-``dense``
-    as ``paper`` but with the Lun-Savage ``g0 = (1 - eta/eta_c)^(-2.5 eta_c)``,
-    ``eta_c = 0.64``, which diverges at random close packing.
-``torquato``
-    as ``paper`` but with Torquato's (1995) ``g0``: Carnahan-Starling up to the freezing
-    fraction 0.49, then diverging like ``1 / (eta_c - eta)`` at ``eta_c = 0.64``.  Its slope
-    jumps at 0.49, which makes the solver's right-hand side discontinuous (solve_bvp's
-    residual criterion can then never be met): the set rounds the kink with a C^2 blend
-    over 0.49 +- ``torquato_width`` (0.005), a change of g0 of at most 5e-4 relative.
-``lun``
-    the consistent Lun et al. (1984) set: Lun-Savage ``g0``, inelastic pressure
-    ``Z = 1 + 2 (1 + e) G``, dissipation with ``(12/sqrt(pi)) (1 - e^2)``, exact
-    phase-averaged floor flux.
-``garzo_dufty``
-    the Navier-Stokes closures of smooth inelastic hard spheres at Enskog level, as
-    published (:mod:`kinetic.garzo_dufty`): ``p = n T [1 + 2 (1+e) eta g0]`` (Garzo & Dufty
-    1999), the cooling rate with the fourth cumulant ``a2``, ``kappa`` and the coefficient
-    ``mu`` of ``q = -kappa dT/dz - mu dn/dz`` in the modified first Sonine approximation
-    (Garzo, Santos & Montanero 2007), the Ma-Ahmadi ``g0`` (exact virial series to
-    ``eta^3``, diverging at random close packing 0.64356), the exact floor flux.
-``garzo_dufty_knudsen``
-    ``garzo_dufty`` with two corrections beyond Navier-Stokes, each derived, none fitted:
-    ``mu`` weighted by the exobase factor :func:`knudsen_factor` (the collisionless top is
-    an isothermal atmosphere), and the Grad normal-stress excess of the static bed,
-    ``P_zz = n T (Z + a)`` (:func:`garzo_dufty.normal_stress_coefficient`), with the floor
-    flux at the bulk's vertical temperature ``(1 + a) T``.
-``garzo_dufty_anisotropic``
-    ``garzo_dufty`` with the exobase weight of ``mu`` and two temperatures, ``T_z`` and
-    ``T_x = T_y``: the anisotropy ``T_z / T`` and the traceless third moment are unknowns of
-    the boundary-value problem, from the moment equations of the column closed by an
-    anisotropic Gaussian (Grad; the third moment as in the regularised 13-moment
-    equations), hydrostatics balances ``n T_z`` plus the collisional stress, the kinetic
-    heat flux is driven by ``X d[(3 + 2X) T/5]/dz``, the floor keeps horizontal velocities
-    (``Q_xxz = 0``) and its flux is the exact one at the floor's own ``T_z``
-    (:class:`kinetic.model._AnisotropicModel`).  Its local limit is Grad's ``1 + a``.
-``dilute`` (in :data:`LIMIT_SETS`, not in ``CLOSURE_SETS``: for shallow beds only)
-    the Boltzmann limit of eq. 19 / ``lun``: ``g0 = 1``, ideal-gas pressure ``P = n T``, Lun
-    dissipation ``(1 - e^2)``, conductivity ``(75/64) d^-2 sqrt(T/(pi m))``,
-    small-amplitude floor flux.
-``boltzmann`` (in :data:`LIMIT_SETS`)
-    the Boltzmann limit of ``garzo_dufty``: ``g0 = 1``, no collisional transfer.
+at contact ``g0``, the pressure (compressibility ``Z = P / (n T)``), the dissipation, the
+heat flux and the floor flux.  The named sets of :data:`CLOSURE_SETS` (``paper``,
+``dense``, ``torquato``, ``lun``, ``garzo_dufty``, ``garzo_dufty_knudsen``,
+``garzo_dufty_anisotropic``) and the limits of :data:`LIMIT_SETS` (``dilute``,
+``boltzmann``) are described, with their sources, in :func:`get_closure`.
 
 Any set can be modified with ``dataclasses.replace``, e.g.
 ``replace(get_closure("dense"), floor_flux="exact")``.
@@ -503,7 +458,61 @@ LIMIT_SETS: dict[str, Closure] = {
 
 
 def get_closure(closure) -> Closure:
-    """A :class:`Closure` from a set name (``CLOSURE_SETS``) or a Closure itself."""
+    """A :class:`Closure` from a set name (``CLOSURE_SETS``, ``LIMIT_SETS``) or a Closure
+    itself.  The named sets:
+
+    ``paper``
+        the paper's choices, dimensionally corrected: Carnahan-Starling ``g0`` (eq. 19), the
+        elastic Carnahan-Starling pressure (eq. 20 with its denominator corrected to ``(1 -
+        eta)^3``), Enskog conductivity (eq. 19), dissipation with ``(1 - e)`` (eq. 21),
+        small-amplitude floor flux (corrected eq. 23).  Taken literally this predicts a plug
+        for the paper's own bed (a frozen plug under a hot floor layer).
+    ``dense``
+        as ``paper`` but with the Lun-Savage ``g0 = (1 - eta/eta_c)^(-2.5 eta_c)``, ``eta_c
+        = 0.64``, which diverges at random close packing.
+    ``torquato``
+        as ``paper`` but with Torquato's (1995) ``g0``: Carnahan-Starling up to the freezing
+        fraction 0.49, then diverging like ``1 / (eta_c - eta)`` at ``eta_c = 0.64``.  Its
+        slope jumps at 0.49, which makes the solver's right-hand side discontinuous
+        (solve_bvp's residual criterion can then never be met): the set rounds the kink with
+        a C^2 blend over 0.49 +- ``torquato_width`` (0.005), a change of g0 of at most 5e-4
+        relative.
+    ``lun``
+        the consistent Lun et al. (1984) set: Lun-Savage ``g0``, inelastic pressure ``Z = 1
+        + 2 (1 + e) G``, dissipation with ``(12/sqrt(pi)) (1 - e^2)``, exact phase-averaged
+        floor flux.
+    ``garzo_dufty``
+        the Navier-Stokes closures of smooth inelastic hard spheres at Enskog level, as
+        published (:mod:`kinetic.garzo_dufty`): ``p = n T [1 + 2 (1+e) eta g0]`` (Garzo &
+        Dufty 1999), the cooling rate with the fourth cumulant ``a2``, ``kappa`` and the
+        coefficient ``mu`` of ``q = -kappa dT/dz - mu dn/dz`` in the modified first Sonine
+        approximation (Garzo, Santos & Montanero 2007), the Ma-Ahmadi ``g0`` (exact virial
+        series to ``eta^3``, diverging at random close packing 0.64356), the exact floor
+        flux.
+    ``garzo_dufty_knudsen``
+        ``garzo_dufty`` with two corrections beyond Navier-Stokes, each derived, none
+        fitted: ``mu`` weighted by the exobase factor :func:`knudsen_factor` (the
+        collisionless top is an isothermal atmosphere), and the Grad normal-stress excess of
+        the static bed, ``P_zz = n T (Z + a)``
+        (:func:`garzo_dufty.normal_stress_coefficient`), with the floor flux at the bulk's
+        vertical temperature ``(1 + a) T``.
+    ``garzo_dufty_anisotropic``
+        ``garzo_dufty`` with the exobase weight of ``mu`` and two temperatures, ``T_z`` and
+        ``T_x = T_y``: the anisotropy ``T_z / T`` and the traceless third moment are
+        unknowns of the boundary-value problem, from the moment equations of the column
+        closed by an anisotropic Gaussian (Grad; the third moment as in the regularised
+        13-moment equations), hydrostatics balances ``n T_z`` plus the collisional stress,
+        the kinetic heat flux is driven by ``X d[(3 + 2X) T/5]/dz``, the floor keeps
+        horizontal velocities (``Q_xxz = 0``) and its flux is the exact one at the floor's
+        own ``T_z`` (:class:`kinetic.model._AnisotropicModel`).  Its local limit is Grad's
+        ``1 + a``.
+    ``dilute`` (in :data:`LIMIT_SETS`, not in ``CLOSURE_SETS``: for shallow beds only)
+        the Boltzmann limit of eq. 19 / ``lun``: ``g0 = 1``, ideal-gas pressure ``P = n T``,
+        Lun dissipation ``(1 - e^2)``, conductivity ``(75/64) d^-2 sqrt(T/(pi m))``,
+        small-amplitude floor flux.
+    ``boltzmann`` (in :data:`LIMIT_SETS`)
+        the Boltzmann limit of ``garzo_dufty``: ``g0 = 1``, no collisional transfer.
+    """
     if isinstance(closure, Closure):
         return closure
     if isinstance(closure, str):

@@ -35,13 +35,7 @@ physics into the constitutive law instead: ``mu`` is weighted by the probability
 tends to the collisionless isothermal atmosphere, an exact steady state, and no cut-off
 height has to be chosen.
 
-Initial guesses: the isothermal profile whose dissipation balances the floor input, or,
-when its "optical depth" (the integral of the local conduction-dissipation decay rate of
-T) exceeds 5, a quasi-steady plug-type profile; the other one if the first fails; then
-continuation in depth (N_A d^2) from a shallow bed.  ``solve(..., guess=previous)`` and
-``sweep`` start from a neighbouring solution instead, on a mesh built from its collocation
-residuals (:func:`_remesh_residual`), so that a neighbour usually converges in one
-solve_bvp iteration.
+Initial guesses and continuation: :func:`_solve_core`.
 """
 
 from __future__ import annotations
@@ -128,7 +122,16 @@ def _bvp(model, s, y, opts):
 
 
 def _solve_core(bed, cl, opts, guess=None):
-    """Solve one bed.  Returns (model, sol, info); sol may be unconverged."""
+    """Solve one bed.  Returns (model, sol, info); sol may be unconverged.
+
+    Initial guesses: the isothermal profile whose dissipation balances the floor input, or,
+    when its "optical depth" (the integral of the local conduction-dissipation decay rate of
+    T) exceeds 5, a quasi-steady plug-type profile; the other one if the first fails; then
+    continuation in depth (N_A d^2) from a shallow bed.  ``solve(..., guess=previous)`` and
+    ``sweep`` start from a neighbouring solution instead, on a mesh built from its collocation
+    residuals (:func:`_remesh_residual`), so that a neighbour usually converges in one
+    solve_bvp iteration.
+    """
     S = -math.log(opts.delta)
     model = make_model(bed, cl)
     info = {"continuation_steps": 0, "attempts": 0, "guess": "isothermal"}

@@ -70,7 +70,7 @@ def test_benches_use_public_engine_api_and_no_other_bench():
     assert private == []
 
 
-@pytest.mark.parametrize("package", ["studies", "softdem", "ed_bed"])
+@pytest.mark.parametrize("package", ["studies", "softdem", "ed_bed", "kinetic"])
 def test_module_docstrings_are_at_most_40_lines(package):
     # a module's docstring says what it is and from which equations; the rest lives beside
     # the functions or in docs/
