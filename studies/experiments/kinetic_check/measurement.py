@@ -1,23 +1,4 @@
-"""Kinetic theory checked against event-driven hard spheres on shallow vibrated beds.
-
-``ed_bed`` simulates exactly the smooth inelastic hard spheres with binary instantaneous
-collisions that the kinetic theory of granular gases assumes, so where both apply their
-difference is the theory's: its constitutive relations and its boundary conditions. This module
-measures event-driven reference profiles (``run``, stored under ``studies/data/kinetic_check``)
-and compares any closure set of ``kinetic.solve`` with them (``compare``).
-
-The reference beds (:data:`CASES`) are the paper's spheres and box (``PaperBed``: d = 12 mm,
-rho = 1000 kg/m^3, 80 x 80 mm periodic) with N = round(N_L Lx Ly / d^2) spheres for a depth of
-N_L layers, floor s(t) = A sin(2 pi f t) with A = 1 mm, f = 50 Hz, elastic and frictionless,
-smooth spheres of constant restitution e, and the TC rule (Luding & McNamara, Granular Matter
-1, 113 (1998)) at t_c = 1e-6 s, far below the time between a sphere's collisions in all but
-the coldest bed, so that it makes under 1% of the collisions elastic (``tc_fraction`` in the
-summary; e = 0.5 at 12 layers: 14.5%, and at t_c = 1e-7 s a sphere chattering on the floor
-stops that bed with ``ed_bed.EventStorm``).
-
-Initial state: spheres on a loose lattice (6 x 6 per layer, layers 1.5 d apart) with
-Maxwellian velocities at T0 = m g d, not the bed poured at rest: a monolayer at rest bounces vertically for ever without a pair collision (horizontal
-velocities stay zero), which is a set of independent bouncing balls, not a gas.
+"""Event-driven reference profiles of the kinetic check: simulation, statistics, tables.
 
 Statistics. After the transient the bed is sampled ``n_phase`` times per drive period at the
 centres of the phase bins (as ``studies.lab.measurement.run_profile``). The run is extended in
@@ -36,12 +17,9 @@ velocity of the same height and drive phase removed (``studies.fields``), ``T_ti
 ``T_local``, ``Ek``, ``Ekx``, ``Eky``, ``Ekz`` as there, ``Tz`` the vertical temperature
 m <(u_z - <u_z>)^2> with the same mean removed, ``Tz_over_T``, ``gamma`` dissipation per unit
 volume [W/m^3]; each with ``*_se``.
-
-The comparison's metrics and their standard errors: :func:`compare`.
 """
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 import subprocess
@@ -51,146 +29,19 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..bed import PaperBed
-from ..lab.autocorrelation import integrated_autocorrelation_time, period_means
-from ..lab.driver import run as drive
-from ..lab.fields import MOMENTS, ProfileObserver
-from ..lab.storage import atomic_path
+from ...bed import PaperBed
+from ...lab.autocorrelation import integrated_autocorrelation_time, period_means
+from ...lab.driver import run as drive
+from ...lab.fields import MOMENTS, ProfileObserver
+from ...lab.storage import atomic_path
+from .cases import (CASES, DEFAULT_DIR, FRICTION_CASES, MASK_FRACTION, SEARCH_FRACTION, TC,
+                    Case, gas_state, reference_bed)
 
-__all__ = ["Case", "CASES", "DEFAULT_DIR", "reference_bed", "gas_state", "measure", "run",
-           "load", "compare", "profile_errors", "l2_error", "integrated_autocorrelation_time",
-           "temperature_minimum", "refresh_summary", "softdem_tangential_restitution",
-           "FRICTION_CASES", "main"]
+__all__ = ["measure", "run", "load", "temperature_minimum", "refresh_summary",
+           "integrated_autocorrelation_time"]
 
 _C, _M, _PX, _PY, _PZ, _SX, _SY, _SZ = (MOMENTS.index(k) for k in
                                         ("count", "mass", "px", "py", "pz", "sx", "sy", "sz"))
-DEFAULT_DIR = Path(__file__).resolve().parent.parent / "data" / "kinetic_check"
-
-AMPLITUDE = 0.001      # A [m]
-FREQUENCY = 50.0       # f [Hz]
-TC = 1e-6              # t_c of the TC rule [s]
-MASK_FRACTION = 0.05   # heights compared: ED's n above this fraction of its maximum
-SEARCH_FRACTION = 0.01  # heights searched for a T minimum: the rise of T is in the dilute top
-
-
-@dataclasses.dataclass(frozen=True)
-class Case:
-    """One reference bed: restitution e and depth N_L = N d^2 / (Lx Ly) in layers.
-
-    ``asserted``: the case belongs to issue 15's assertion (e in {0.95, 0.9, 0.8}, 1-2 layers);
-    the others are reported only. ``engine``, ``friction`` (mu) and ``tangential_restitution``
-    (Walton's beta0 of ed_bed, -1 smooth) make the frictional variants (:data:`FRICTION_CASES`);
-    softdem's spheres are frictionless at mu = 0.
-    """
-    restitution: float
-    layers: float
-    asserted: bool = False
-    engine: str = "ed_bed"
-    friction: float = 0.0
-    tangential_restitution: float = -1.0
-
-    def __post_init__(self):
-        if not 0 <= self.restitution < 1:
-            raise ValueError(f"Case.restitution: must be in [0, 1), got {self.restitution}")
-        if not self.layers > 0:
-            raise ValueError(f"Case.layers: must be > 0, got {self.layers}")
-        if self.engine not in ("ed_bed", "softdem"):
-            raise ValueError(f"Case.engine: must be 'ed_bed' or 'softdem', got {self.engine!r}")
-        if not self.friction >= 0:
-            raise ValueError(f"Case.friction: must be >= 0, got {self.friction}")
-        if not -1 <= self.tangential_restitution <= 1:
-            raise ValueError(f"Case.tangential_restitution: must be in [-1, 1], got "
-                             f"{self.tangential_restitution}")
-
-    @property
-    def name(self) -> str:
-        base = f"e{self.restitution:.2f}_L{self.layers:g}"
-        if self.engine == "softdem":
-            return base + f"_softdem_mu{self.friction:g}"
-        if self.friction > 0 and self.tangential_restitution > -1:
-            return base + f"_rough_mu{self.friction:g}_b{self.tangential_restitution:g}"
-        return base
-
-    @property
-    def n(self) -> int:
-        bed = PaperBed()
-        return max(1, int(round(self.layers * bed.area / bed.diameter ** 2)))
-
-
-CASES = tuple(
-    [Case(e, L, True) for e in (0.95, 0.9, 0.8) for L in (1, 2)]
-    + [Case(0.5, L) for L in (1, 2)]
-    + [Case(e, L) for e in (0.95, 0.8) for L in (4, 12)]
-    + [Case(0.5, L) for L in (4, 12)])
-
-
-#: frictional references at e = 0.9, 2 layers: softdem frictionless and with the paper's
-#: mu = 0.9; rough ED (Walton) with the paper's mu = 0.9 and beta0 = 0.68, softdem's tangential
-#: restitution of the contact point in its sticking impacts (psi = v_t / v_n <= 0.3: 0.66-0.75),
-#: and with Walton's (mu, beta0) = (0.145, 0.68) fitted to softdem's beta(psi) over psi <= 2
-#: (rms 0.12; beyond psi = 2 softdem keeps beta near -0.2 to 0.1, which Walton's rule cannot)
-FRICTION_CASES = (Case(0.9, 2, engine="softdem", friction=0.0),
-                  Case(0.9, 2, engine="softdem", friction=0.9),
-                  Case(0.9, 2, engine="ed_bed", friction=0.9, tangential_restitution=0.68),
-                  Case(0.9, 2, engine="ed_bed", friction=0.145, tangential_restitution=0.68))
-
-
-def reference_bed(case: Case) -> PaperBed:
-    """The paper's spheres and box with the case's N, e and tangential physics, A = 1 mm,
-    f = 50 Hz and an elastic frictionless floor."""
-    return PaperBed(amplitude=AMPLITUDE, frequency=FREQUENCY, n=case.n,
-                    restitution=case.restitution, friction=case.friction,
-                    tangential_restitution=case.tangential_restitution,
-                    floor_restitution=1.0, floor_friction=0.0)
-
-
-def gas_state(bed: PaperBed, seed=0, engine="ed_bed"):
-    """(scene, State) of ``engine`` for the references: ``PaperBed.gas_state`` (6 x 6 sites
-    per layer for the paper's box)."""
-    return bed.gas_state(engine, seed)
-
-
-def softdem_tangential_restitution(psi, restitution=0.9, friction=0.9, normal_speed=0.5,
-                                   bed=None):
-    """Tangential restitution beta(psi) and normal restitution of softdem's impacts of two of
-    the paper's spheres (no gravity, no floor) at psi = v_t / v_n of the contact point [-].
-
-    beta = -(t . v_c') / (t . v_c), v_c the relative velocity of the contact points,
-    v_c = v_1 - v_2 + R (w_1 + w_2) x n, read at the step the spheres separate (n then); Walton's
-    beta0 is its small-psi (sticking) value. Returns a DataFrame (psi, beta, e_n).
-    """
-    import softdem
-    bed = PaperBed() if bed is None else bed
-    R = bed.radius
-    mat = softdem.Material(youngs_modulus=bed.youngs_modulus, poisson_ratio=bed.poisson_ratio,
-                           shear_modulus=bed.shear_modulus, restitution=restitution,
-                           friction=friction)
-    scene = softdem.Scene(radius=np.full(2, R), density=bed.density, material=mat,
-                          box=softdem.Box(0.5, 0.5, 0.5, periodic=(False, False, False)),
-                          gravity=0.0, floor=None)
-    rows = []
-    for p in np.atleast_1d(psi):
-        vt = float(p) * normal_speed
-        x = np.array([[0.25, 0.25, 0.25], [0.25 + 2 * R * 1.0005, 0.25, 0.25]])
-        v = np.array([[normal_speed / 2, vt / 2, 0.0], [-normal_speed / 2, -vt / 2, 0.0]])
-        sim = softdem.Simulation(scene, softdem.State.from_arrays(scene, x=x, v=v),
-                                 softdem.Options())
-        t, touched = 0.0, False
-        while True:
-            t += 1e-5
-            sim.advance_to(t)
-            smp = sim.sample()
-            gap = np.linalg.norm(smp.x[1] - smp.x[0]) - 2 * R
-            touched |= gap < 0
-            if (touched and gap > 0) or t > 0.01:
-                break
-        n = smp.x[1] - smp.x[0]
-        n /= np.linalg.norm(n)
-        vc = smp.v[0] - smp.v[1] + R * np.cross(smp.w[0] + smp.w[1], n)
-        vc_t = vc - vc.dot(n) * n
-        rows.append({"psi": float(p), "beta": float(-vc_t[1] / vt) if vt else np.nan,
-                     "e_n": float(-(smp.v[0] - smp.v[1]).dot(n) / normal_speed)})
-    return pd.DataFrame(rows)
 
 
 # ---------------------------------------------------------------------------- statistics
@@ -329,15 +180,16 @@ def _ed_minimum(prof, groups, d):
 # ---------------------------------------------------------------------------- measurement
 @functools.lru_cache(maxsize=1)
 def _commit() -> str:
-    """HEAD (and whether this file differs from it) when first asked: ``run`` and ``measure``
+    """HEAD (and whether this package differs from it) when first asked: ``run`` and ``measure``
     ask before simulating, so it names the code that was loaded, not a later HEAD."""
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=Path(__file__).parent,
                              capture_output=True, text=True, timeout=10)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "studies/experiments/kinetic_check.py"],
-                               cwd=Path(__file__).parent.parent.parent, capture_output=True, text=True,
-                               timeout=10).stdout.strip()
-        return out.stdout.strip() + ("+modified kinetic_check.py" if dirty else "")
+        dirty = subprocess.run(["git", "status", "--porcelain", "--",
+                                "studies/experiments/kinetic_check"],
+                               cwd=Path(__file__).resolve().parents[3], capture_output=True,
+                               text=True, timeout=10).stdout.strip()
+        return out.stdout.strip() + ("+modified kinetic_check" if dirty else "")
     except (OSError, subprocess.SubprocessError):
         return "unknown"
 
@@ -618,178 +470,3 @@ def load(case, table_dir=DEFAULT_DIR):
     summ = pd.read_csv(table_dir / "summary.csv").set_index("case").loc[name].to_dict()
     summ["case"] = name
     return prof, groups, summ
-
-
-# ---------------------------------------------------------------------------- comparison
-def l2_error(q, qk, q_se=None):
-    """Relative L2 error sqrt(sum (qk - q)^2 / sum q^2) and its linearly propagated standard
-    error from the independent per-bin errors ``q_se`` of the reference q (NaN without)."""
-    q, qk = np.asarray(q, float), np.asarray(qk, float)
-    diff = np.linalg.norm(qk - q)
-    norm = np.linalg.norm(q)
-    err = diff / norm
-    if q_se is None:
-        return float(err), np.nan
-    se = np.asarray(q_se, float)
-    grad = -((qk - q) / diff if diff > 0 else 0.0) / norm - err * q / norm ** 2
-    return float(err), float(np.sqrt(np.sum((grad * se) ** 2)))
-
-
-def _kinetic_on(z_ed, kin, radius):
-    """Kinetic n and T interpolated to ED's heights (kinetic heights shifted up by R)."""
-    zk = kin["z"].to_numpy(float) + radius
-    o = np.argsort(zk)
-    zk = zk[o]
-    n = np.interp(z_ed, zk, kin["n"].to_numpy(float)[o], left=0.0, right=0.0)
-    T = np.interp(z_ed, zk, kin["T"].to_numpy(float)[o])
-    return n, T
-
-
-def profile_errors(prof, kin, radius, groups=None, n_boot=200, seed=0):
-    """Errors of a kinetic profile ``kin`` (columns z from the floor, n [m^-3], T [J]) against
-    an ED reference ``prof``: dict of err_T, err_n, their linear SEs and (with ``groups``)
-    standard errors (``err_*_se``: resampling ED's groups when ``groups`` are given, which keeps
-    the correlation between bins, else the linear propagation; ``err_*_se_indep``: linear,
-    bins independent), and the kinetic T minimum over the heights where ED's n exceeds 1% of
-    its maximum (NaN when the lowest kinetic T there is at the top)."""
-    z = prof["z"].to_numpy(float)
-    n = prof["n"].to_numpy(float)
-    mask = (n > MASK_FRACTION * np.nanmax(n)) & np.isfinite(prof["T"].to_numpy(float))
-    nk, Tk = _kinetic_on(z[mask], kin, radius)
-    out = {}
-    for q, qk in (("T", Tk), ("n", nk)):
-        e, se = l2_error(prof[q].to_numpy(float)[mask], qk, prof[q + "_se"].to_numpy(float)[mask])
-        out[f"err_{q}"], out[f"err_{q}_se_indep"], out[f"err_{q}_se"] = e, se, se
-        if groups is not None:
-            G = groups.pivot(index="group", columns="z", values=q).to_numpy(float)[:, mask]
-            rng = np.random.default_rng(seed)
-            errs = [l2_error(np.nanmean(G[rng.integers(0, len(G), len(G))], axis=0), qk)[0]
-                    for _ in range(n_boot)]
-            out[f"err_{q}_se"] = float(np.nanstd(errs, ddof=1))
-    # n averaged over one diameter (running mean of both profiles on ED's bins): the layering
-    # of the spheres over a flat floor modulates ED's n within a diameter, which no
-    # hydrodynamic density resolves
-    dz = float(np.median(np.diff(z)))
-    w = max(1, int(round(2 * radius / dz)))
-    nk_all, _ = _kinetic_on(z, kin, radius)
-    smooth = lambda a: np.convolve(np.nan_to_num(a), np.ones(w) / w, mode="same")  # noqa: E731
-    nd, nkd = smooth(n)[mask], smooth(nk_all)[mask]
-    out["err_n_d"] = l2_error(nd, nkd)[0]
-    out["err_n_d_se"] = np.nan
-    if groups is not None:
-        G = groups.pivot(index="group", columns="z", values="n").to_numpy(float)
-        rng = np.random.default_rng(seed)
-        errs = [l2_error(smooth(np.nanmean(G[rng.integers(0, len(G), len(G))], axis=0))[mask],
-                         nkd)[0] for _ in range(n_boot)]
-        out["err_n_d_se"] = float(np.nanstd(errs, ddof=1))
-    # the kinetic minimum of T over ED's searched range, on a fine grid
-    wide = (n > SEARCH_FRACTION * np.nanmax(n)) & prof["T_se"].notna().to_numpy()
-    zf = np.linspace(z[mask].min(), z[wide].max(), 400)
-    _, Tf = _kinetic_on(zf, kin, radius)
-    i = int(np.argmin(Tf))
-    top = zf[-1] - 0.25 * (prof["z"].diff().median() if len(prof) > 1 else 0.0)
-    out["z_Tmin_kin"] = float(zf[i]) if 0 < i and zf[i] < top else np.nan
-    return out
-
-
-def compare(closure="lun", table_dir=DEFAULT_DIR, cases=None, n_boot=200, **solve_options):
-    """Kinetic theory with ``closure`` (any name ``kinetic.solve`` takes, or a Closure) against
-    every stored ED reference: one row per case.
-
-    Columns: case, e, layers, N, asserted, closure, status (kinetic's outcome, or the name of
-    the exception it raised), message, err_T, err_n (relative L2 errors where ED's n > 5% of
-    its maximum), err_*_se (group bootstrap), err_*_se_indep (linear, bins independent),
-    err_n_d and its SE (n of both averaged over one diameter first: the layering), z_Tmin_ed,
-    z_Tmin_ed_se (NaN when ED has no minimum), z_Tmin_kin, dz_Tmin_d (their distance in
-    diameters), floor_power_ed, J_kin (kinetic floor flux) [W/m^2], floor_ratio = ED / kinetic,
-    T_bed_ed, tc_fraction.
-
-    Comparison (``compare``). The kinetic theory's z = 0 is the floor, where the lowest centres sit
-    at z = R: its heights are shifted up by R before comparing (as ``studies.breakdown``), and its
-    profile is interpolated linearly to ED's bin centres (outside its range n = 0 and T its
-    value at the nearer end). On the heights where ED's n exceeds 5% of its
-    maximum, the relative L2 error of q in {T, n} is
-
-        err_q = sqrt(sum (q_kin - q_ED)^2 / sum q_ED^2),
-
-    and its standard error ``err_*_se`` is the spread of err over resamplings of ED's groups (the
-    bootstrap keeps the correlation between bins: the bed's temperature fluctuates as a whole, so
-    neighbouring bins move together and the independent-bin figure is 2-6x too small);
-    ``err_*_se_indep`` is the linear propagation from ED's per-bin standard errors with the bins
-    taken as independent: d err / d q_i = -((q_kin,i - q_i) / ||q_kin - q|| + err q_i / ||q||) / ||q||.
-    A temperature minimum is searched over the heights where ED's n exceeds 1% of its maximum
-    (``temperature_minimum``), for ED and for the kinetic profile alike.
-    """
-    import kinetic
-    table_dir = Path(table_dir)
-    summary = pd.read_csv(table_dir / "summary.csv")
-    names = list(summary["case"]) if cases is None else [
-        c if isinstance(c, str) else c.name for c in cases]
-    cname = closure if isinstance(closure, str) else getattr(closure, "name", str(closure))
-    rows = []
-    for name in names:
-        prof, groups, s = load(name, table_dir)
-        case = _case_of(s)
-        bed = reference_bed(case)
-        row = {"case": name, "e": case.restitution, "layers": case.layers, "N": int(s["N"]),
-               "asserted": case.asserted, "closure": cname}
-        try:
-            kin = kinetic.solve(**bed.kinetic_inputs(), closure=closure, **solve_options)
-            st = kin.attrs.get("status")
-            row["status"] = getattr(st, "name", str(st))
-            row["message"] = kin.attrs.get("message", "")
-        except ValueError:
-            raise  # a bad closure name or input is the caller's error, not an outcome
-        except Exception as exc:  # noqa: BLE001 - any numerical failure is an outcome here
-            kin = None
-            row["status"], row["message"] = type(exc).__name__, str(exc)
-        if kin is not None and len(kin) >= 2 and np.all(np.isfinite(kin["T"].to_numpy(float))):
-            row.update(profile_errors(prof, kin, bed.radius, groups, n_boot=n_boot))
-            row["J_kin"] = float(kin.attrs.get("J_bottom", np.nan))
-        else:
-            row.update({k: np.nan for k in ("err_T", "err_T_se", "err_T_se_indep", "err_n",
-                                            "err_n_se", "err_n_se_indep", "err_n_d", "err_n_d_se",
-                                            "z_Tmin_kin", "J_kin")})
-        row["z_Tmin_ed"], row["z_Tmin_ed_se"] = s["z_Tmin"], s["z_Tmin_se"]
-        row["dz_Tmin_d"] = abs(row["z_Tmin_kin"] - s["z_Tmin"]) / bed.diameter
-        row["floor_power_ed"], row["floor_power_ed_se"] = s["floor_power"], s["floor_power_se"]
-        row["floor_ratio"] = s["floor_power"] / row["J_kin"]
-        row["T_bed_ed"], row["tc_fraction"] = s["T_bed"], s["tc_fraction"]
-        rows.append(row)
-    return pd.DataFrame(rows)
-
-
-def main(argv=None) -> int:
-    """``python -m studies kinetic-check {measure [CASE ...], compare [CLOSURE ...]}``."""
-    import argparse
-    p = argparse.ArgumentParser(prog="python -m studies kinetic-check", description=__doc__.split("\n")[0])
-    sub = p.add_subparsers(dest="cmd", required=True)
-    m = sub.add_parser("measure", help="run ed_bed and store reference tables")
-    m.add_argument("cases", nargs="*", help=f"case names (default all): {[c.name for c in CASES]}")
-    m.add_argument("--out", default="studies_out/kinetic_check",
-                   help="folder of the new tables (the shipped ones: %(default)s is not them)")
-    m.add_argument("--tc", type=float, default=TC)
-    m.add_argument("--transient", type=float, default=2.0)
-    m.add_argument("--min-duration", type=float, default=20.0)
-    m.add_argument("--max-duration", type=float, default=300.0)
-    m.add_argument("--wall-limit", type=float, default=None)
-    m.add_argument("--seed", type=int, default=0)
-    c = sub.add_parser("compare", help="kinetic closures against the stored references")
-    c.add_argument("closures", nargs="*", default=["lun", "paper", "dense"])
-    c.add_argument("--tables", default=str(DEFAULT_DIR))
-    a = p.parse_args(argv)
-    if a.cmd == "measure":
-        run(a.cases or None, a.out, tc=a.tc, transient=a.transient, min_duration=a.min_duration,
-            max_duration=a.max_duration, wall_limit=a.wall_limit, seed=a.seed)
-        return 0
-    cols = ["case", "closure", "status", "err_T", "err_T_se", "err_n", "err_n_se", "z_Tmin_ed",
-            "z_Tmin_kin", "dz_Tmin_d", "floor_ratio"]
-    with pd.option_context("display.width", 200, "display.max_columns", 30,
-                           "display.float_format", "{:.3g}".format):
-        for cl in a.closures:
-            print(compare(cl, a.tables)[cols])
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
