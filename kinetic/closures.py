@@ -84,6 +84,7 @@ class TransportModel(IntEnum):
     EQ19_DILUTE = 1  # its Boltzmann limit (75/64) d^-2 sqrt(T/(pi m)), mu = 0
     GARZO_DUFTY = 2  # GD99 Enskog, kinetic parts in GSM07's modified Sonine approximation
     GARZO_DUFTY_DILUTE = 3  # its Boltzmann limit (no collisional transfer)
+    GARZO_DUFTY_STEADY = 4  # GARZO_DUFTY about a reference state that does not cool
 
 
 class FloorFluxModel(IntEnum):
@@ -260,7 +261,8 @@ class Closure:
         if t is TransportModel.EQ19_DILUTE:
             return 1.0, 0.0, 0.0
         return tuple(float(v) for v in _gd.kappa_coefficients(
-            self.effective_e(e), dilute=t is TransportModel.GARZO_DUFTY_DILUTE))
+            self.effective_e(e), dilute=t is TransportModel.GARZO_DUFTY_DILUTE,
+            steady=t is TransportModel.GARZO_DUFTY_STEADY))
 
     def _mu_star(self, eta, g, eta_dlng, e):
         """Reduced ``mu* = n mu / (T kappa0)`` (0 for the eq. 19 sets)."""
@@ -268,7 +270,8 @@ class Closure:
         if t in (TransportModel.EQ19, TransportModel.EQ19_DILUTE):
             return np.zeros_like(np.asarray(eta, dtype=float))
         return _gd.mu_star(eta, g, eta_dlng, self.effective_e(e),
-                           dilute=t is TransportModel.GARZO_DUFTY_DILUTE)
+                           dilute=t is TransportModel.GARZO_DUFTY_DILUTE,
+                           steady=t is TransportModel.GARZO_DUFTY_STEADY)
 
     def _mu_coefs(self, e):
         """:func:`garzo_dufty.mu_coefficients` of this set (None for the eq. 19 sets)."""
@@ -276,7 +279,8 @@ class Closure:
         if t in (TransportModel.EQ19, TransportModel.EQ19_DILUTE):
             return None
         return _gd.mu_coefficients(self.effective_e(e),
-                                   dilute=t is TransportModel.GARZO_DUFTY_DILUTE)
+                                   dilute=t is TransportModel.GARZO_DUFTY_DILUTE,
+                                   steady=t is TransportModel.GARZO_DUFTY_STEADY)
 
     def _gamma_coef(self, e):
         """gamma / (G n T^1.5 / (sqrt(m) d)) of the dissipation model [-]."""

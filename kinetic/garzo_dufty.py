@@ -87,17 +87,17 @@ def nu_kappa_star(e, modified=True):
     return (1.0 + e) / 3.0 * (1.0 + (33.0 / 16.0) * (1.0 - e) + c * a2)
 
 
-def _kinetic_kappa_parts(e, modified=True):
+def _kinetic_kappa_parts(e, modified=True, steady=False):
     """(c0, c1, Delta) of kappa_k* = (2/3)(c0 + c1 G) / (chi Delta)."""
     e = np.asarray(e, dtype=float)
     a2 = a2_sonine(e)
     c0 = 1.0 + 2.0 * a2
     c1 = 0.6 * (1.0 + e) ** 2 * (2.0 * e - 1.0 + a2 * (1.0 + e))
-    delta = nu_kappa_star(e, modified) - 2.0 * zeta_star(e)
+    delta = nu_kappa_star(e, modified) - (0.0 if steady else 2.0 * zeta_star(e))
     return c0, c1, delta
 
 
-def kappa_coefficients(e, dilute=False, modified=True):
+def kappa_coefficients(e, dilute=False, modified=True, steady=False):
     r"""Coefficients ``(A0, A1, A2)`` of ``kappa* = A0/chi + A1 phi + A2 phi^2 chi`` [-].
 
     From the kinetic part (GTSH12 eq. (7.14), dry; the modified Sonine form of GSM07's
@@ -115,8 +115,15 @@ def kappa_coefficients(e, dilute=False, modified=True):
     ``A0 = (2/3)(1 + 2 a2)/(nu_kappa* - 2 zeta*)``, BDKS98's form, GSM07's ``nu_kappa*``).
     At ``e = 1`` this is the elastic first-Sonine Enskog conductivity
     ``(1/chi)(1 + 12 G/5)^2 + (512/(25 pi)) phi G`` (Chapman & Cowling).
+
+    ``steady=True``: the first-order solution about a reference state that does not cool,
+    ``d^(0) T/dt = 0`` (in a steady bed the cooling is balanced by the divergence of the heat
+    flux, so it is of second order in the gradients, ``zeta ~ Kn^2``): the cooling terms
+    leave the denominators, ``nu_kappa* - 2 zeta*`` becomes ``nu_kappa*``; ``a2`` is kept.
+    The same ordering gives the transport of the heated granular gas (Garzo & Montanero,
+    Physica A 313, 336 (2002)).
     """
-    c0, c1, delta = _kinetic_kappa_parts(e, modified)
+    c0, c1, delta = _kinetic_kappa_parts(e, modified, steady)
     e = np.asarray(e, dtype=float)
     A0 = (2.0 / 3.0) * c0 / delta
     if dilute:
@@ -128,22 +135,24 @@ def kappa_coefficients(e, dilute=False, modified=True):
     return A0, A1, A2
 
 
-def kappa_star(phi, chi, e, dilute=False, modified=True):
+def kappa_star(phi, chi, e, dilute=False, modified=True, steady=False):
     """Reduced thermal conductivity ``kappa / kappa0`` [-] (see :func:`kappa_coefficients`)."""
     phi = np.asarray(phi, dtype=float)
     chi = np.asarray(chi, dtype=float)
-    A0, A1, A2 = kappa_coefficients(e, dilute, modified)
+    A0, A1, A2 = kappa_coefficients(e, dilute, modified, steady)
     return A0 / chi + A1 * phi + A2 * phi * phi * chi
 
 
-def mu_coefficients(e, dilute=False, modified=True):
+def mu_coefficients(e, dilute=False, modified=True, steady=False):
     """Constants ``(P, Q, R, S, b, nu)`` of :func:`mu_star` at restitution ``e``:
     ``mu* = [(P + Q G)(1 + L) + R + S G (1 + L/2)] (1 + b G) / (chi nu)``,
-    ``L = phi d ln chi / d phi``.  ``dilute``: ``Q = S = b = 0``."""
+    ``L = phi d ln chi / d phi``.  ``dilute``: ``Q = S = b = 0``.  ``steady``: the reference
+    state does not cool (:func:`kappa_coefficients`), ``zeta* -> 0`` in the first-order
+    equation: ``P = Q = 0`` and ``nu = nu_kappa*``."""
     e = float(e)
     a2 = float(a2_sonine(e))
-    c0, c1, delta = (float(v) for v in _kinetic_kappa_parts(e, modified))
-    zh = float(zeta_star(e))
+    c0, c1, delta = (float(v) for v in _kinetic_kappa_parts(e, modified, steady))
+    zh = 0.0 if steady else float(zeta_star(e))
     nu = float(nu_kappa_star(e, modified)) - 1.5 * zh
     P = (2.0 / 3.0) * c0 / delta * zh
     R = (2.0 / 3.0) * a2
@@ -154,7 +163,7 @@ def mu_coefficients(e, dilute=False, modified=True):
     return P, Q, R, S, 1.2 * (1.0 + e), nu
 
 
-def mu_star(phi, chi, phi_dlnchi, e, dilute=False, modified=True, coefs=None):
+def mu_star(phi, chi, phi_dlnchi, e, dilute=False, modified=True, coefs=None, steady=False):
     r"""Reduced coefficient ``mu* = n mu / (T kappa0)`` of ``q = -kappa dT/dz - mu dn/dz`` [-].
 
     Kinetic part (GTSH12 eq. (7.20) in the dry limit; the modified Sonine form of GSM07's
@@ -168,10 +177,15 @@ def mu_star(phi, chi, phi_dlnchi, e, dilute=False, modified=True, coefs=None):
     ``phi_dlnchi`` is ``phi d ln chi / d phi``.  ``dilute=True``: the Boltzmann limit
     ``mu* = (kappa* zeta* + (2/3) a2) / (nu_kappa* - (3/2) zeta*)`` (BDKS98's form), which
     vanishes at ``e = 1`` (``chi`` and ``phi_dlnchi`` are then not used).  ``coefs``: the
-    tuple of :func:`mu_coefficients` at this ``e``, if already at hand.
+    tuple of :func:`mu_coefficients` at this ``e``, if already at hand.  ``steady``: about a
+    reference state that does not cool (:func:`kappa_coefficients`); dilute, ``mu* =
+    (2/3) a2 / nu_kappa*``, so that ``mu n / (kappa T) = a2 / (1 + 2 a2)``, the value of the
+    steady heat-flux moment balance with hydrostatics (the gravity terms cancel but for the
+    excess fourth moment ``a2``).
     """
     phi = np.asarray(phi, dtype=float)
-    P, Q, R, S, b, nu = mu_coefficients(e, dilute, modified) if coefs is None else coefs
+    P, Q, R, S, b, nu = (mu_coefficients(e, dilute, modified, steady) if coefs is None
+                         else coefs)
     if dilute:
         return (P + R) / nu + 0.0 * phi
     chi = np.asarray(chi, dtype=float)

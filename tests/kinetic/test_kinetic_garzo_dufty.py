@@ -106,6 +106,31 @@ def test_dilute_limit_is_the_boltzmann_set(e):
     assert float(gd.mu_star(0, 1, 0, e, dilute=True)) < float(gd.kappa_star(0, 1, e, True))
 
 
+@pytest.mark.parametrize("e", [0.5, 0.8, 0.95])
+def test_steady_reference_is_the_moment_balance(e):
+    """About a reference state that does not cool, the dilute heat flux is that of the
+    steady heat-flux moment balance with hydrostatics: mu n / (kappa T) = a2 / (1 + 2 a2)
+    (exact algebra, 1e-12), and kappa* = (2/3)(1 + 2 a2)/nu_kappa* (no cooling term)."""
+    a2 = float(gd.a2_sonine(e))
+    k = float(gd.kappa_coefficients(e, dilute=True, steady=True)[0])
+    m = float(gd.mu_star(0.0, 1.0, 0.0, e, dilute=True, steady=True))
+    assert m / k == pytest.approx(a2 / (1.0 + 2.0 * a2), rel=1e-12)
+    assert k == pytest.approx((2.0 / 3.0) * (1.0 + 2.0 * a2) / float(gd.nu_kappa_star(e)),
+                              rel=1e-12)
+
+
+@pytest.mark.parametrize("phi", [0.05, 0.3])
+def test_steady_reference_equals_chapman_enskog_when_elastic(phi):
+    """At e = 1 nothing cools: the steady-reference coefficients are the published ones
+    (1e-12), mu = 0; for e < 1 the steady conductivity is the lower one (the cooling term
+    -2 zeta* leaves the denominator)."""
+    chi = float(kinetic.g0_ma_ahmadi(phi))
+    assert np.allclose(gd.kappa_coefficients(1.0, steady=True), gd.kappa_coefficients(1.0),
+                       rtol=1e-12)
+    assert float(gd.mu_star(phi, chi, 0.5, 1.0, steady=True)) == pytest.approx(0.0, abs=1e-12)
+    assert gd.kappa_star(phi, chi, 0.8, steady=True) < gd.kappa_star(phi, chi, 0.8)
+
+
 def test_dissipation_with_a2():
     # gamma = (3/2) n T zeta0 = Lun's form times (1 + 3 a2/16)
     eta = np.linspace(0.01, 0.5, 20)
