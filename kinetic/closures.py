@@ -96,6 +96,7 @@ class FloorFluxModel(IntEnum):
 
 
 KNUDSEN_WEIGHTS = ("exobase", "bosanquet")
+KNUDSEN_LIMITS = ("collisionless", "moment_balance")
 """Forms of :func:`knudsen_factor`."""
 
 
@@ -140,6 +141,10 @@ class Closure:
     ``P_zz``, the one hydrostatics balances), and the floor sees ``T_z = (1 + a) T``.
     ``knudsen_weight``: the form of that factor, ``"exobase"`` (``1 - exp(-1/Kn)``, the
     default) or ``"bosanquet"`` (``1/(1 + Kn)``), see :func:`knudsen_factor`.
+    ``knudsen_limit``: what ``mu`` tends to where that factor vanishes: ``"collisionless"``
+    (0, the default) or ``"moment_balance"``, ``mu n / (kappa T) = a2 / (1 + 2 a2)``, the
+    steady heat-flux moment balance without collisions (hydrostatics cancels the gravity
+    terms but for the excess fourth moment ``a2``; :meth:`knudsen_limit_ratio`).
     ``tangential_restitution``: Walton's ``beta0`` of rough spheres, with ``friction`` their
     Coulomb coefficient, through their effective restitution.  ``anisotropy``: two
     temperatures, ``T_z / T`` solved for (:class:`kinetic.model._AnisotropicModel`); the
@@ -163,6 +168,7 @@ class Closure:
     tangential_restitution: float | None = None
     anisotropy: bool = False
     knudsen_weight: str = "exobase"
+    knudsen_limit: str = "collisionless"
     description: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -202,6 +208,9 @@ class Closure:
         if self.knudsen_weight not in KNUDSEN_WEIGHTS:
             raise ValueError(f"knudsen_weight={self.knudsen_weight!r} is not one of: "
                              f"{', '.join(KNUDSEN_WEIGHTS)}")
+        if self.knudsen_limit not in KNUDSEN_LIMITS:
+            raise ValueError(f"knudsen_limit={self.knudsen_limit!r} is not one of: "
+                             f"{', '.join(KNUDSEN_LIMITS)}")
         if self.anisotropy and self.floor_flux is not FloorFluxModel.EXACT:
             raise ValueError(f"floor_flux={self.floor_flux.name.lower()!r} with anisotropy=True: "
                              "the two-temperature model takes the exact flux at its own "
@@ -238,6 +247,7 @@ class Closure:
                 "knudsen": self.knudsen, "normal_stress": self.normal_stress,
                 "tangential_restitution": self.tangential_restitution,
                 "anisotropy": self.anisotropy, "knudsen_weight": self.knudsen_weight,
+                "knudsen_limit": self.knudsen_limit,
                 "eta_c": self.eta_c, "eta_jam": self.eta_jam}
 
     # ---- restitution, transport coefficients (dimensionless)
@@ -385,8 +395,22 @@ class Closure:
             # the barometric height of the two-temperature gas is T_z/(m g); here at the
             # local limit T_z = (1 + a) T (the solver uses its solved T_z)
             Tb = T * self._z0(e) if self.anisotropy else T
-            mu = mu * knudsen_factor(n, Tb, d, m, g, g0, self.knudsen_weight)
+            w = knudsen_factor(n, Tb, d, m, g, g0, self.knudsen_weight)
+            top = self.knudsen_limit_ratio(e) * self.conductivity_of(n, T, d, m, e) * T / n
+            mu = mu * w + (1.0 - w) * top
         return mu
+
+    def knudsen_limit_ratio(self, e=1.0) -> float:
+        """``mu n / (kappa T)`` [-] in the collisionless top (``knudsen_limit``): 0, or
+        ``a2 / (1 + 2 a2)`` from the steady moment balance of the heat flux,
+        ``(m/2) d(n <c^2 c_z^2>)/dz + (5/2) n g T = -nu q`` with ``n <c^2 c_z^2> = 5 n
+        (T/m)^2 (1 + a2)`` and ``d(n T)/dz = -n m g``, which gives
+        ``q = -(5 n T/(2 m nu)) [(1 + 2 a2) dT/dz + a2 (T/n) dn/dz]``; ``a2`` of
+        :func:`garzo_dufty.a2_sonine` (uniform)."""
+        if self.knudsen_limit == "collisionless":
+            return 0.0
+        a2 = float(_gd.a2_sonine(self.effective_e(e)))
+        return a2 / (1.0 + 2.0 * a2)
 
     def dissipation_of(self, n, T, d, m, e):
         """Dissipation rate [W/m^3]: eq. 21 (``paper``), Lun et al. (``lun``) or Lun's times

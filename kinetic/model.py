@@ -63,6 +63,7 @@ class _Model:
         self.gcoef = cl._gamma_coef(bed.e)
         self.kA0, self.kA1, self.kA2 = (_K0 * c for c in cl._kappa_coefs(bed.e))
         self.mu_coefs = cl._mu_coefs(bed.e)
+        self.top_ratio = cl.knudsen_limit_ratio(bed.e)  # mu n/(k T) in the collisionless top
 
     ncomp = 3  # unknowns (u, v, zeta)
     floor_mesh_share = 1.0 / 3.0  # geometric nodes at the floor in the initial mesh, per node
@@ -123,8 +124,11 @@ class _Model:
                 # 1/Kn = barometric height / mean free path = sqrt(2) pi n g0 T = 6 sqrt(2) G T;
                 # in the two-temperature gas n falls over T_z/(m g), so T_z = X T there
                 ikn = (6.0 * math.sqrt(2.0)) * G * (T * z0 if self.cl.anisotropy else T)
-                cm *= (ikn / (1.0 + ikn) if self.cl.knudsen_weight == "bosanquet"
+                wgt = (ikn / (1.0 + ikn) if self.cl.knudsen_weight == "bosanquet"
                        else -np.expm1(-ikn))
+                cm = cm * wgt
+                if self.top_ratio:
+                    cm = cm + (1.0 - wgt) * self.top_ratio * eps / D
         else:
             cm = np.zeros_like(eta)
         return eta, eps, T, h, kt, ghk, D, lk, cm

@@ -131,6 +131,38 @@ def test_steady_reference_equals_chapman_enskog_when_elastic(phi):
     assert gd.kappa_star(phi, chi, 0.8, steady=True) < gd.kappa_star(phi, chi, 0.8)
 
 
+def test_knudsen_limit_option():
+    """knudsen_limit: a bad value is a ValueError naming the field; in the collisionless top
+    (Kn -> inf) mu n/(kappa T) tends to 0 (default) or to the moment balance's a2/(1 + 2 a2)
+    (1e-9: the exobase factor there is 7e-12)."""
+    import dataclasses
+    with pytest.raises(ValueError, match="knudsen_limit='x'"):
+        dataclasses.replace(kinetic.get_closure("garzo_dufty_knudsen"), knudsen_limit="x")
+    d, m, g, e, T, n = 0.012, 9.048e-4, 9.81, 0.5, 1e-4, 1e-6  # n [m^-3]: a near vacuum
+    a2 = float(gd.a2_sonine(e))
+    for limit, want in (("collisionless", 0.0), ("moment_balance", a2 / (1 + 2 * a2))):
+        cl = dataclasses.replace(kinetic.get_closure("garzo_dufty_knudsen"), knudsen_limit=limit)
+        ratio = cl.mu_of(n, T, d, m, e, g=g) * n / (cl.conductivity_of(n, T, d, m, e) * T)
+        assert float(ratio) == pytest.approx(want, abs=1e-9)
+
+
+@pytest.mark.parametrize("e", [0.5, 0.8])
+def test_moment_balance_top_is_a_power_law(e):
+    """With knudsen_limit='moment_balance' the solved top (q -> 0, collisionless) follows
+    q = 0 of the moment balance: T ~ n^(-a2/(1 + 2 a2)) (rising with height for a2 > 0),
+    checked between x = 1 - 1e-4 and the cut to 1% of the exponent."""
+    import dataclasses
+    cl = dataclasses.replace(kinetic.get_closure("garzo_dufty_knudsen"),
+                             knudsen_limit="moment_balance")
+    r = kinetic.solve(N_A=1.0 / 0.012 ** 2, d=0.012, m=9.048e-4, e=e, A=1e-3, f=50.0,
+                      closure=cl)
+    assert r.attrs["status"] is kinetic.Status.CONVERGED
+    p = kinetic.profile_at(r, [1 - 1e-4, 1 - 1e-6])
+    slope = float(np.diff(np.log(p["T"]))[0] / np.diff(np.log(p["n"]))[0])
+    a2 = float(gd.a2_sonine(e))
+    assert slope == pytest.approx(-a2 / (1 + 2 * a2), rel=0.01)
+
+
 def test_dissipation_with_a2():
     # gamma = (3/2) n T zeta0 = Lun's form times (1 + 3 a2/16)
     eta = np.linspace(0.01, 0.5, 20)
