@@ -163,10 +163,11 @@ class Options:
 @dataclass(frozen=True, eq=False)
 class Solution:
     """The collocation solution behind a profile table (``attrs["solution"]``): mesh ``s``
-    (= -ln(1 - x)), unknowns ``y`` = (logit(eta/eta_max), -d ln T/ds, z/d) and their
-    derivatives ``yp``, with the bed and closure, and solve_bvp's relative rms residual on
-    each mesh interval ``rms`` (None if unknown).  Compares by identity, so that pandas
-    can compare attrs."""
+    (= -ln(1 - x)), unknowns ``y`` (rows as in :meth:`kinetic.model._Model.rhs`: logit(eta /
+    eta_max), the reduced flux v, z/d, and with ``anisotropy`` T_z/T and the reduced third
+    moment) and their derivatives ``yp``, with the bed and closure, and solve_bvp's relative
+    rms residual on each mesh interval ``rms`` (None if unknown).  Compares by identity, so
+    that pandas can compare attrs."""
 
     s: np.ndarray
     y: np.ndarray
