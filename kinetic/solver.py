@@ -94,7 +94,8 @@ def _remesh_residual(sol, tol, target=0.5, grow=2.0):
     A neighbouring bed then converges on this mesh in one solve_bvp iteration instead of
     several rounds of interval bisection, and the node count follows the solution instead
     of growing along a sweep (solve_bvp never removes nodes)."""
-    s, r = sol.s, np.maximum(sol.rms, 1e-300)
+    s = sol.s
+    r = np.where(np.isfinite(sol.rms), np.maximum(sol.rms, 1e-300), tol)  # NaN: as at tol
     fac = np.minimum(np.cbrt(target * tol / r), grow)
     cum = np.concatenate(([0.0], np.cumsum(1.0 / fac)))
     n = max(int(math.ceil(cum[-1])), 2)
