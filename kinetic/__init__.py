@@ -4,19 +4,20 @@ The seed paper's section 2.2 (Liu, Wang & Zhang, Acta Phys. Sin. 63, 044502, 201
 equations corrected (the corrections: :mod:`kinetic.closures`), as a ``scipy.integrate.solve_bvp`` problem in the
 particle-fraction coordinate.  Stands alone: numpy, scipy and pandas only.
 
-- :func:`solve` one bed -> profile table (``z, x, n, eta, T, P, J, gamma, q, q_T, q_n``;
+- :func:`solve` one bed -> profile table (``z, x, n, eta, T, P, J, gamma, q, q_T, q_n, T_z``;
   SI; ``q = J`` the heat flux, ``q_T = -kappa dT/dz`` and ``q_n = -mu dn/dz`` its parts) whose
   ``attrs`` say what happened: ``status`` (:class:`Status`: ``CONVERGED``, ``PLUG``,
   ``NO_STEADY_STATE``, ``MAX_NODES``, ``SINGULAR``, ``BC_TOLERANCE``, ``CHECK_FAILED``,
   ``NOT_APPLICABLE``),
   ``message``, ``residuals`` of the post-solve checks, ``nodes``, ``plug`` diagnosis, ...
-- :func:`sweep` many drives (A, f), each started from the previous solution.
+- :func:`sweep` many drives (A, f), each started from the extrapolation of the previous two
+  solutions.
 - :func:`profile_at` a converged profile at any particle fraction, from the spline.
 - :func:`raise_for_status` (or ``solve(..., strict=True)``): the named exceptions
   :class:`NoSteadyStateError`, :class:`PlugError`, :class:`SolverError`.
 - closures (:mod:`kinetic.closures`): named sets ``paper``, ``dense``, ``torquato``, ``lun``,
   ``garzo_dufty`` (as published), ``garzo_dufty_knudsen`` (with two beyond-Navier-Stokes
-  corrections) (:data:`CLOSURE_SETS`) and ``dilute``, ``boltzmann`` (Boltzmann limits,
+  corrections), ``garzo_dufty_anisotropic`` (two temperatures) (:data:`CLOSURE_SETS`) and ``dilute``, ``boltzmann`` (Boltzmann limits,
   :data:`LIMIT_SETS`), or any :class:`Closure`; the Garzo-Dufty coefficients in
   :mod:`kinetic.garzo_dufty`.
 
