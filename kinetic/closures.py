@@ -8,56 +8,11 @@ printed wrongly: eq. 18's sign (``J = -k dT/dz``, J upward), eq. 20's denominato
 T^(3/2) / (sqrt(m) d)``) and eq. 23, a pressure as printed (see :func:`floor_flux_small`).
 
 A :class:`Closure` is a frozen choice of one model for each of: the radial distribution
-at contact ``g0``, the pressure (compressibility ``Z = P / (n T)``), the dissipation and
-the floor flux.  Named sets (``CLOSURE_SETS``, see :func:`get_closure`):
-
-``paper``
-    the paper's choices, dimensionally corrected: Carnahan-Starling ``g0`` (eq. 19), the
-    elastic Carnahan-Starling pressure (eq. 20 with its denominator corrected to
-    ``(1 - eta)^3``), Enskog conductivity (eq. 19), dissipation with ``(1 - e)`` (eq. 21),
-    small-amplitude floor flux (corrected eq. 23).  Taken literally this predicts a plug for
-    the paper's own bed (a frozen plug under a hot floor layer).
-``dense``
-    as ``paper`` but with the Lun-Savage ``g0 = (1 - eta/eta_c)^(-2.5 eta_c)``,
-    ``eta_c = 0.64``, which diverges at random close packing.
-``torquato``
-    as ``paper`` but with Torquato's (1995) ``g0``: Carnahan-Starling up to the freezing
-    fraction 0.49, then diverging like ``1 / (eta_c - eta)`` at ``eta_c = 0.64``.  Its slope
-    jumps at 0.49, which makes the solver's right-hand side discontinuous (solve_bvp's
-    residual criterion can then never be met): the set rounds the kink with a C^2 blend
-    over 0.49 +- ``torquato_width`` (0.005), a change of g0 of at most 5e-4 relative.
-``lun``
-    the consistent Lun et al. (1984) set: Lun-Savage ``g0``, inelastic pressure
-    ``Z = 1 + 2 (1 + e) G``, dissipation with ``(12/sqrt(pi)) (1 - e^2)``, exact
-    phase-averaged floor flux.
-``garzo_dufty``
-    the Navier-Stokes closures of smooth inelastic hard spheres at Enskog level, as
-    published (:mod:`kinetic.garzo_dufty`): ``p = n T [1 + 2 (1+e) eta g0]`` (Garzo & Dufty
-    1999), the cooling rate with the fourth cumulant ``a2``, ``kappa`` and the coefficient
-    ``mu`` of ``q = -kappa dT/dz - mu dn/dz`` in the modified first Sonine approximation
-    (Garzo, Santos & Montanero 2007), the Ma-Ahmadi ``g0`` (exact virial series to
-    ``eta^3``, diverging at random close packing 0.64356), the exact floor flux.
-``garzo_dufty_knudsen``
-    ``garzo_dufty`` with two corrections beyond Navier-Stokes, each derived, none fitted:
-    ``mu`` weighted by the exobase factor :func:`knudsen_factor` (the collisionless top is
-    an isothermal atmosphere), and the Grad normal-stress excess of the static bed,
-    ``P_zz = n T (Z + a)`` (:func:`garzo_dufty.normal_stress_coefficient`), with the floor
-    flux at the bulk's vertical temperature ``(1 + a) T``.
-``garzo_dufty_anisotropic``
-    ``garzo_dufty`` with the exobase weight of ``mu`` and two temperatures, ``T_z`` and
-    ``T_x = T_y``: the anisotropy ``T_z / T`` and the traceless third moment are unknowns of
-    the boundary-value problem, from the moment equations of the column closed by an
-    anisotropic Gaussian (Grad; the third moment as in the regularised 13-moment
-    equations), hydrostatics balances ``n T_z`` plus the collisional stress, the kinetic
-    heat flux is driven by ``X d[(3 + 2X) T/5]/dz``, the floor keeps horizontal velocities
-    (``Q_xxz = 0``) and its flux is the exact one at the floor's own ``T_z``
-    (:class:`kinetic.model._AnisotropicModel`).  Its local limit is Grad's ``1 + a``.
-``dilute`` (in :data:`LIMIT_SETS`, not in ``CLOSURE_SETS``: for shallow beds only)
-    the Boltzmann limit of eq. 19 / ``lun``: ``g0 = 1``, ideal-gas pressure ``P = n T``, Lun
-    dissipation ``(1 - e^2)``, conductivity ``(75/64) d^-2 sqrt(T/(pi m))``,
-    small-amplitude floor flux.
-``boltzmann`` (in :data:`LIMIT_SETS`)
-    the Boltzmann limit of ``garzo_dufty``: ``g0 = 1``, no collisional transfer.
+at contact ``g0``, the pressure (compressibility ``Z = P / (n T)``), the dissipation, the
+heat flux and the floor flux.  The named sets of :data:`CLOSURE_SETS` (``paper``,
+``dense``, ``torquato``, ``lun``, ``garzo_dufty``, ``garzo_dufty_knudsen``,
+``garzo_dufty_anisotropic``) and the limits of :data:`LIMIT_SETS` (``dilute``,
+``boltzmann``) are described, with their sources, in :func:`get_closure`.
 
 Any set can be modified with ``dataclasses.replace``, e.g.
 ``replace(get_closure("dense"), floor_flux="exact")``.
@@ -129,6 +84,7 @@ class TransportModel(IntEnum):
     EQ19_DILUTE = 1  # its Boltzmann limit (75/64) d^-2 sqrt(T/(pi m)), mu = 0
     GARZO_DUFTY = 2  # GD99 Enskog, kinetic parts in GSM07's modified Sonine approximation
     GARZO_DUFTY_DILUTE = 3  # its Boltzmann limit (no collisional transfer)
+    GARZO_DUFTY_STEADY = 4  # GARZO_DUFTY about a reference state that does not cool
 
 
 class FloorFluxModel(IntEnum):
@@ -140,6 +96,7 @@ class FloorFluxModel(IntEnum):
 
 
 KNUDSEN_WEIGHTS = ("exobase", "bosanquet")
+KNUDSEN_LIMITS = ("collisionless", "moment_balance")
 """Forms of :func:`knudsen_factor`."""
 
 
@@ -184,6 +141,10 @@ class Closure:
     ``P_zz``, the one hydrostatics balances), and the floor sees ``T_z = (1 + a) T``.
     ``knudsen_weight``: the form of that factor, ``"exobase"`` (``1 - exp(-1/Kn)``, the
     default) or ``"bosanquet"`` (``1/(1 + Kn)``), see :func:`knudsen_factor`.
+    ``knudsen_limit``: what ``mu`` tends to where that factor vanishes: ``"collisionless"``
+    (0, the default) or ``"moment_balance"``, ``mu n / (kappa T) = a2 / (1 + 2 a2)``, the
+    steady heat-flux moment balance without collisions (hydrostatics cancels the gravity
+    terms but for the excess fourth moment ``a2``; :meth:`knudsen_limit_ratio`).
     ``tangential_restitution``: Walton's ``beta0`` of rough spheres, with ``friction`` their
     Coulomb coefficient, through their effective restitution.  ``anisotropy``: two
     temperatures, ``T_z / T`` solved for (:class:`kinetic.model._AnisotropicModel`); the
@@ -207,6 +168,7 @@ class Closure:
     tangential_restitution: float | None = None
     anisotropy: bool = False
     knudsen_weight: str = "exobase"
+    knudsen_limit: str = "collisionless"
     description: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -246,6 +208,9 @@ class Closure:
         if self.knudsen_weight not in KNUDSEN_WEIGHTS:
             raise ValueError(f"knudsen_weight={self.knudsen_weight!r} is not one of: "
                              f"{', '.join(KNUDSEN_WEIGHTS)}")
+        if self.knudsen_limit not in KNUDSEN_LIMITS:
+            raise ValueError(f"knudsen_limit={self.knudsen_limit!r} is not one of: "
+                             f"{', '.join(KNUDSEN_LIMITS)}")
         if self.anisotropy and self.floor_flux is not FloorFluxModel.EXACT:
             raise ValueError(f"floor_flux={self.floor_flux.name.lower()!r} with anisotropy=True: "
                              "the two-temperature model takes the exact flux at its own "
@@ -282,6 +247,7 @@ class Closure:
                 "knudsen": self.knudsen, "normal_stress": self.normal_stress,
                 "tangential_restitution": self.tangential_restitution,
                 "anisotropy": self.anisotropy, "knudsen_weight": self.knudsen_weight,
+                "knudsen_limit": self.knudsen_limit,
                 "eta_c": self.eta_c, "eta_jam": self.eta_jam}
 
     # ---- restitution, transport coefficients (dimensionless)
@@ -305,7 +271,8 @@ class Closure:
         if t is TransportModel.EQ19_DILUTE:
             return 1.0, 0.0, 0.0
         return tuple(float(v) for v in _gd.kappa_coefficients(
-            self.effective_e(e), dilute=t is TransportModel.GARZO_DUFTY_DILUTE))
+            self.effective_e(e), dilute=t is TransportModel.GARZO_DUFTY_DILUTE,
+            steady=t is TransportModel.GARZO_DUFTY_STEADY))
 
     def _mu_star(self, eta, g, eta_dlng, e):
         """Reduced ``mu* = n mu / (T kappa0)`` (0 for the eq. 19 sets)."""
@@ -313,7 +280,8 @@ class Closure:
         if t in (TransportModel.EQ19, TransportModel.EQ19_DILUTE):
             return np.zeros_like(np.asarray(eta, dtype=float))
         return _gd.mu_star(eta, g, eta_dlng, self.effective_e(e),
-                           dilute=t is TransportModel.GARZO_DUFTY_DILUTE)
+                           dilute=t is TransportModel.GARZO_DUFTY_DILUTE,
+                           steady=t is TransportModel.GARZO_DUFTY_STEADY)
 
     def _mu_coefs(self, e):
         """:func:`garzo_dufty.mu_coefficients` of this set (None for the eq. 19 sets)."""
@@ -321,7 +289,8 @@ class Closure:
         if t in (TransportModel.EQ19, TransportModel.EQ19_DILUTE):
             return None
         return _gd.mu_coefficients(self.effective_e(e),
-                                   dilute=t is TransportModel.GARZO_DUFTY_DILUTE)
+                                   dilute=t is TransportModel.GARZO_DUFTY_DILUTE,
+                                   steady=t is TransportModel.GARZO_DUFTY_STEADY)
 
     def _gamma_coef(self, e):
         """gamma / (G n T^1.5 / (sqrt(m) d)) of the dissipation model [-]."""
@@ -426,8 +395,22 @@ class Closure:
             # the barometric height of the two-temperature gas is T_z/(m g); here at the
             # local limit T_z = (1 + a) T (the solver uses its solved T_z)
             Tb = T * self._z0(e) if self.anisotropy else T
-            mu = mu * knudsen_factor(n, Tb, d, m, g, g0, self.knudsen_weight)
+            w = knudsen_factor(n, Tb, d, m, g, g0, self.knudsen_weight)
+            top = self.knudsen_limit_ratio(e) * self.conductivity_of(n, T, d, m, e) * T / n
+            mu = mu * w + (1.0 - w) * top
         return mu
+
+    def knudsen_limit_ratio(self, e=1.0) -> float:
+        """``mu n / (kappa T)`` [-] in the collisionless top (``knudsen_limit``): 0, or
+        ``a2 / (1 + 2 a2)`` from the steady moment balance of the heat flux,
+        ``(m/2) d(n <c^2 c_z^2>)/dz + (5/2) n g T = -nu q`` with ``n <c^2 c_z^2> = 5 n
+        (T/m)^2 (1 + a2)`` and ``d(n T)/dz = -n m g``, which gives
+        ``q = -(5 n T/(2 m nu)) [(1 + 2 a2) dT/dz + a2 (T/n) dn/dz]``; ``a2`` of
+        :func:`garzo_dufty.a2_sonine` (uniform)."""
+        if self.knudsen_limit == "collisionless":
+            return 0.0
+        a2 = float(_gd.a2_sonine(self.effective_e(e)))
+        return a2 / (1.0 + 2.0 * a2)
 
     def dissipation_of(self, n, T, d, m, e):
         """Dissipation rate [W/m^3]: eq. 21 (``paper``), Lun et al. (``lun``) or Lun's times
@@ -503,7 +486,61 @@ LIMIT_SETS: dict[str, Closure] = {
 
 
 def get_closure(closure) -> Closure:
-    """A :class:`Closure` from a set name (``CLOSURE_SETS``) or a Closure itself."""
+    """A :class:`Closure` from a set name (``CLOSURE_SETS``, ``LIMIT_SETS``) or a Closure
+    itself.  The named sets:
+
+    ``paper``
+        the paper's choices, dimensionally corrected: Carnahan-Starling ``g0`` (eq. 19), the
+        elastic Carnahan-Starling pressure (eq. 20 with its denominator corrected to ``(1 -
+        eta)^3``), Enskog conductivity (eq. 19), dissipation with ``(1 - e)`` (eq. 21),
+        small-amplitude floor flux (corrected eq. 23).  Taken literally this predicts a plug
+        for the paper's own bed (a frozen plug under a hot floor layer).
+    ``dense``
+        as ``paper`` but with the Lun-Savage ``g0 = (1 - eta/eta_c)^(-2.5 eta_c)``, ``eta_c
+        = 0.64``, which diverges at random close packing.
+    ``torquato``
+        as ``paper`` but with Torquato's (1995) ``g0``: Carnahan-Starling up to the freezing
+        fraction 0.49, then diverging like ``1 / (eta_c - eta)`` at ``eta_c = 0.64``.  Its
+        slope jumps at 0.49, which makes the solver's right-hand side discontinuous
+        (solve_bvp's residual criterion can then never be met): the set rounds the kink with
+        a C^2 blend over 0.49 +- ``torquato_width`` (0.005), a change of g0 of at most 5e-4
+        relative.
+    ``lun``
+        the consistent Lun et al. (1984) set: Lun-Savage ``g0``, inelastic pressure ``Z = 1
+        + 2 (1 + e) G``, dissipation with ``(12/sqrt(pi)) (1 - e^2)``, exact phase-averaged
+        floor flux.
+    ``garzo_dufty``
+        the Navier-Stokes closures of smooth inelastic hard spheres at Enskog level, as
+        published (:mod:`kinetic.garzo_dufty`): ``p = n T [1 + 2 (1+e) eta g0]`` (Garzo &
+        Dufty 1999), the cooling rate with the fourth cumulant ``a2``, ``kappa`` and the
+        coefficient ``mu`` of ``q = -kappa dT/dz - mu dn/dz`` in the modified first Sonine
+        approximation (Garzo, Santos & Montanero 2007), the Ma-Ahmadi ``g0`` (exact virial
+        series to ``eta^3``, diverging at random close packing 0.64356), the exact floor
+        flux.
+    ``garzo_dufty_knudsen``
+        ``garzo_dufty`` with two corrections beyond Navier-Stokes, each derived, none
+        fitted: ``mu`` weighted by the exobase factor :func:`knudsen_factor` (the
+        collisionless top is an isothermal atmosphere), and the Grad normal-stress excess of
+        the static bed, ``P_zz = n T (Z + a)``
+        (:func:`garzo_dufty.normal_stress_coefficient`), with the floor flux at the bulk's
+        vertical temperature ``(1 + a) T``.
+    ``garzo_dufty_anisotropic``
+        ``garzo_dufty`` with the exobase weight of ``mu`` and two temperatures, ``T_z`` and
+        ``T_x = T_y``: the anisotropy ``T_z / T`` and the traceless third moment are
+        unknowns of the boundary-value problem, from the moment equations of the column
+        closed by an anisotropic Gaussian (Grad; the third moment as in the regularised
+        13-moment equations), hydrostatics balances ``n T_z`` plus the collisional stress,
+        the kinetic heat flux is driven by ``X d[(3 + 2X) T/5]/dz``, the floor keeps
+        horizontal velocities (``Q_xxz = 0``) and its flux is the exact one at the floor's
+        own ``T_z`` (:class:`kinetic.model._AnisotropicModel`).  Its local limit is Grad's
+        ``1 + a``.
+    ``dilute`` (in :data:`LIMIT_SETS`, not in ``CLOSURE_SETS``: for shallow beds only)
+        the Boltzmann limit of eq. 19 / ``lun``: ``g0 = 1``, ideal-gas pressure ``P = n T``,
+        Lun dissipation ``(1 - e^2)``, conductivity ``(75/64) d^-2 sqrt(T/(pi m))``,
+        small-amplitude floor flux.
+    ``boltzmann`` (in :data:`LIMIT_SETS`)
+        the Boltzmann limit of ``garzo_dufty``: ``g0 = 1``, no collisional transfer.
+    """
     if isinstance(closure, Closure):
         return closure
     if isinstance(closure, str):

@@ -195,6 +195,79 @@ def test_guess_reuse(fluid):
     assert again.attrs["T_floor"] > fluid.attrs["T_floor"]
 
 
+@pytest.mark.parametrize("bed", [FLUID, {**PAPER, "A": 1e-3, "f": 100.0,
+                                         "closure": "garzo_dufty_anisotropic"}],
+                         ids=["lun-fluid", "anisotropic-plug"])
+def test_restart_from_own_solution_needs_no_refinement(bed):
+    """The residual-based restart mesh: the collocation residual falls like h^4, so on the
+    mesh that asks for half the tolerance the same bed converges in one solve_bvp iteration
+    (no node added), with no more nodes than the bisection-refined first solve, and the
+    profile agrees with the first solve to the discretisation error (tol = 1e-6, checked
+    at 1e-5 on a common grid)."""
+    first = kinetic.solve(**bed)
+    again = kinetic.solve(**bed, guess=first)
+    info = again.attrs["solver_info"]
+    assert info["guess"] == "previous solution" and info["bvp_iterations"] == 1
+    assert np.max(again.attrs["solution"].rms) <= 1e-6
+    assert again.attrs["nodes"] <= first.attrs["nodes"]
+    x = np.linspace(0, 0.999, 200)
+    np.testing.assert_allclose(kinetic.profile_at(again, x)["T"],
+                               kinetic.profile_at(first, x)["T"], rtol=1e-5)
+
+
+def test_collocation_residual_falls_like_h_cubed():
+    """The law the restart mesh is built on: solve_bvp's rms residual (of the derivative
+    of its fourth-order cubic) falls like h^3, so halving every interval of a converged
+    mesh divides it by 8 (median log2 ratio 3 within 0.1 over intervals above 1e-8)."""
+    from scipy.interpolate import CubicHermiteSpline
+    from kinetic.solver import _bvp
+    from kinetic.model import make_model
+    first = kinetic.solve(**FLUID)
+    sol = first.attrs["solution"]
+    model, opts = make_model(sol.bed, sol.closure), kinetic.Options()
+    spl = CubicHermiteSpline(sol.s, sol.y, sol.yp, axis=1)
+    half = np.sort(np.concatenate((sol.s, 0.5 * (sol.s[1:] + sol.s[:-1]))))
+    coarse, fine = _bvp(model, sol.s, spl(sol.s), opts), _bvp(model, half, spl(half), opts)
+    assert len(coarse.x) == len(sol.s) and len(fine.x) == len(half)  # no node added
+    r1, r2 = coarse.rms_residuals, fine.rms_residuals.reshape(-1, 2).max(axis=1)
+    sel = r1 > 1e-8
+    assert np.median(np.log2(r1[sel] / r2[sel])) == pytest.approx(3.0, abs=0.1)
+
+
+def test_sweep_predictor_is_second_order():
+    """The sweep's secant predictor in ln(A f): its miss of the next solution falls like
+    step^2 (ratio 4 when the step halves, within 0.5 for the O(step) correction), where the
+    previous solution alone misses by O(step) (ratio 2)."""
+    from scipy.interpolate import CubicHermiteSpline
+    from kinetic.sweep import _predict
+
+    def misses(step):
+        A = 1e-3 * np.exp(np.array([0.0, step, 2.0 * step]))
+        sols = [kinetic.solve(**{**FLUID, "A": a}).attrs["solution"] for a in A]
+        p = np.log(A * FLUID["f"])
+        guess = _predict([(p[0], sols[0]), (p[1], sols[1])], p[2])
+        true = CubicHermiteSpline(sols[2].s, sols[2].y, sols[2].yp, axis=1)(guess.s)
+        return (np.max(np.abs(guess.y[0] - true[0])),
+                np.max(np.abs(sols[1].y[0] - true[0])))
+
+    (p1, c1), (p2, c2) = misses(0.1), misses(0.05)
+    assert p1 / p2 == pytest.approx(4.0, abs=0.5)
+    assert c1 / c2 == pytest.approx(2.0, abs=0.25)
+    assert p2 < 0.05 * c2
+
+
+def test_sweep_continues_without_refinement_rounds():
+    """Along a continuation in A f (steps of 8%) each case starts from the secant predictor
+    on the residual mesh of its neighbour: one solve_bvp iteration per case (two allowed,
+    when a few intervals exceed tol), where a fresh mesh needs four refinement rounds for
+    the plug bed."""
+    out = kinetic.sweep(np.geomspace(0.8e-3, 1.6e-3, 10), 100.0, **PAPER,
+                        closure="garzo_dufty_anisotropic")
+    assert list(out.attrs["summary"]["status"]) == ["PLUG"] * 10
+    its = [p.attrs["solver_info"]["bvp_iterations"] for p in out.attrs["profiles"][1:]]
+    assert max(its) <= 2 and its.count(1) >= len(its) - 1
+
+
 def test_sweep():
     A = np.array([1e-3, 2e-3, 1e-3, 0.5e-3])
     f = np.array([50.0, 25.0, 60.0, 100.0])
