@@ -105,7 +105,9 @@ class _Model:
         if self.mu_coefs is not None:
             P, Q, R, S, b, nu = self.mu_coefs
             mus = ((P + Q * G) * (1.0 + L) + R + S * G * (1.0 + 0.5 * L)) * (1.0 + b * G)
-            mus = (_K0 / nu) * mus * ig * eps / kt
+            # without the factor eps of d ln eta/du, which D carries too: cancelled
+            # analytically, so that a jammed plug (eps underflowing to 0) gives no 0/0
+            mus = (_K0 / nu) * mus * ig / kt
         else:
             mus = None
         return eta, eps, g, G, L, h, kt, lk, ghk, mus
@@ -113,13 +115,15 @@ class _Model:
     def _local_at(self, parts, z0):
         """:meth:`local` from :meth:`_u_parts` and the kinetic part ``z0`` of ``Z``."""
         eta, eps, g, G, L, h, kt, lk, ghk, mus = parts
-        Z = z0 + self.zc * G
-        D = eps * (1.0 + self.zc * G * (1.0 + L) / Z)  # d ln(eta Z)/du > 0
+        zcG = self._collisional_stress(G, z0)
+        Z = z0 + zcG
+        Dn = 1.0 + zcG * (1.0 + L) / Z  # D / eps
+        D = eps * Dn  # d ln(eta Z)/du > 0
         T = h / Z
         # mu n / (k T) times d ln eta / d ln T at fixed s: the share of the heat flux that
         # the density gradient carries, v = w - cm (w - 1)
         if mus is not None:
-            cm = mus / D
+            cm = mus / Dn
             if self.cl.knudsen:
                 # 1/Kn = barometric height / mean free path = sqrt(2) pi n g0 T = 6 sqrt(2) G T;
                 # in the two-temperature gas n falls over T_z/(m g), so T_z = X T there
@@ -128,10 +132,15 @@ class _Model:
                        else -np.expm1(-ikn))
                 cm = cm * wgt
                 if self.top_ratio:
-                    cm = cm + (1.0 - wgt) * self.top_ratio * eps / D
+                    cm = cm + (1.0 - wgt) * self.top_ratio / Dn
         else:
             cm = np.zeros_like(eta)
         return eta, eps, T, h, kt, ghk, D, lk, cm
+
+    def _collisional_stress(self, G, z0):
+        """Collisional part of ``P_zz / (n T)``: ``2(1 + e) G`` (isotropic, as in the
+        published equation of state)."""
+        return self.zc * G
 
     def dissipation(self, s, u):
         """Dimensionless gamma (units m g^(3/2) d^(-5/2))."""
@@ -405,6 +414,11 @@ class _AnisotropicModel(_Model):
     def local(self, s, u, X=None):
         return self._local_at(self._u_parts(s, u), self.z0 if X is None else X)
 
+    def _collisional_stress(self, G, X):
+        """Collisional part of ``P_zz / (n T)`` for the anisotropic Gaussian:
+        ``2(1 + e) G (3 + 2X)/5`` (Grad-Enskog, ``P^c = b rho chi [p + (2/5) Pi]``)."""
+        return self.zc * G * (0.6 + 0.4 * X)
+
     def _u_parts_memo(self, s, u):
         """_u_parts, the last value kept per mesh size: solve_bvp alternates between the
         nodes and the interval midpoints, one entry for each."""
@@ -442,7 +456,9 @@ class _AnisotropicModel(_Model):
         eta, eps, T, h, kt, ghk, D, lk, cm = self._local_at(parts, X)
         ka = self.kA0 / g + self.kA1 * eta  # kinetic part of k / sqrt(T)
         kx = ka / kt
-        Z = h / T
+        # Z / (dZ/dX) at fixed eta, Z = P_zz/(n T) = X + zc G (3 + 2X)/5: d ln T/ds carries
+        # -(dZ/dX) X'/Z besides -d ln(eta Z)/ds at fixed X
+        Z = h / T / (1.0 + 0.4 * self.zc * parts[3])
         Kw = kx * X * (3.0 + 2.0 * X) / 5.0 + (1.0 - kx)
         Kx = 0.4 * X * kx - cm / Z
         beta = self.beta_c / X

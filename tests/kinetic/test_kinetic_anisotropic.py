@@ -11,6 +11,7 @@ import pytest
 
 import kinetic
 from kinetic import garzo_dufty as gd
+from kinetic.closures import knudsen_factor
 from kinetic.model import _AnisotropicModel, _Model, make_model
 
 D, M = 0.012, 9.048e-4
@@ -78,44 +79,69 @@ def test_local_limit_is_grads_normal_stress(e):
         assert a == 0.0 and float(gd.nu_eta_star(1.0)) == 1.0  # elastic Chapman-Enskog
 
 
+def _kappa_split(phi, chi, e):
+    """(A0, A1, A2) of kappa* = A0/chi + A1 phi + A2 phi^2 chi from the public
+    garzo_dufty.kappa_star alone: kappa* at three chi for the same phi (exact, a 3x3
+    solve of the law's own form)."""
+    chis = (1.0, 2.0, 4.0)
+    A = np.array([[1.0 / c, phi, phi * phi * c] for c in chis])
+    b = np.array([float(gd.kappa_star(phi, c, e)) for c in chis])
+    return np.linalg.solve(A, b)
+
+
 @pytest.mark.parametrize("e", [0.5, 0.8, 0.95, 1.0])
 def test_moment_laws_independently(e):
     """The model's w, dX/ds, du/ds re-inserted into the laws it is built from, each written
-    here from its printed form in the model's units (d = m = g = 1): the equation of state
-    P_zz = n T (X + 2(1+e) eta g0), the heat flux
-    q = -kappa_k X d[(3+2X)T/5]/dz - kappa_c dT/dz - mu dn/dz, the third moment
-    m3 = -(9/5)(n T X/nu_m)(kappa/kappa_k) d[(X-1)T]/dz with nu_m = (3/2) g0 nu_eta* nu0,
-    nu0 = (16/5) n sqrt(pi T), and the relaxation nu_eta n T (X - 1).  Relative 1e-10: the
-    two evaluations differ only by round-off."""
+    here in the model's units (d = m = g = 1) from public functions only (none of the model's
+    kA0, kA1, kA2, cm, D): the equation of state
+    P_zz = n T (X + 2(1+e) eta g0 (3 + 2X)/5) (Grad-Enskog), the heat flux
+    q = -kappa_k X d[(3+2X)T/5]/dz - kappa_c dT/dz - mu dn/dz with kappa0 = (75/64) sqrt(T/pi),
+    kappa = kappa0 kappa* (garzo_dufty.kappa_star), kappa_k its terms in 1/chi and phi,
+    kappa_c its term in phi^2 chi, mu = (T kappa0/n) mu* (garzo_dufty.mu_star, chi's slope by
+    central differences of g0_of) times the exobase weight at T_z = X T
+    (closures.knudsen_factor); the third moment
+    m3 = -(9/5)(n T X/nu_m)(kappa/kappa_kin) d[(X-1)T]/dz, kappa_kin = kappa0 A0/g0, with
+    nu_m = (3/2) g0 nu_eta* nu0, nu0 = (16/5) n sqrt(pi T), and the relaxation
+    nu_eta n T (X - 1).  Relative 1e-10 where only round-off separates the two evaluations;
+    1e-7 on the heat flux (the slope of g0 by differences, step 1e-5: error ~1e-10 in
+    d ln g0/d ln eta, times mu's share)."""
     bed = _bed(e)
     ma = make_model(bed, ANISO)
+    cl = kinetic.get_closure(ANISO)
+    assert cl.knudsen_limit == "collisionless" and cl.knudsen_weight == "exobase"
     s, u, v, X, Mm = _state(2)
     y = np.vstack((u, v, np.zeros_like(s), X, Mm))
-    t = ma._terms(s, y)
-    eta, eps, T, h, kt, ghk, D_, lk, cm = t[:9]
-    w, dX = ma._w_and_dX(y, t)
+    w, dX = ma._w_and_dX(y, ma._terms(s, y))
     du = ma.rhs(s, y)[0]
-    g = kinetic.get_closure(ANISO).g0_of(eta)
+    eta = cl.eta_max / (1.0 + np.exp(-u))
+    eps = 1.0 / (1.0 + np.exp(u))
+    g = cl.g0_of(eta)
     n = 6 / math.pi * eta
     P = ma.Nh * np.exp(-s)
-    np.testing.assert_allclose(P, n * T * (X + 2 * (1 + e) * eta * g), rtol=1e-10)
+    h = P / n  # dz/ds = (pi/6) N e^(-s) / eta
+    T = P / (n * (X + 2 * (1 + e) * eta * g * (3 + 2 * X) / 5))
+    np.testing.assert_allclose(ma.local(s, u, X)[2], T, rtol=1e-12)
     dTdz, dXdz, dndz = -w * T / h, dX / h, n * eps * du / h
-    sq = np.sqrt(T)
-    k_kin0 = ma.kA0 / g * sq
-    k_k = (ma.kA0 / g + ma.kA1 * eta) * sq
-    k_c = ma.kA2 * eta * eta * g * sq
-    mun = cm * kt * sq * T * D_ / eps  # cm = (mu n / (k T)) eps / D, k = kt sqrt(T)
+    k0 = 75 / 64 * np.sqrt(T / math.pi)
+    A = np.array([_kappa_split(p, c, e) for p, c in zip(eta, g)])
+    k_k = k0 * (A[:, 0] / g + A[:, 1] * eta)
+    k_c = k0 * A[:, 2] * eta * eta * g
+    k_kin = k0 * A[:, 0] / g
+    step = 1e-5
+    L = eta * (cl.g0_of(eta * (1 + step)) - cl.g0_of(eta * (1 - step))) / (2 * step * eta * g)
+    mu = T * k0 / n * gd.mu_star(eta, g, L, e) * knudsen_factor(n, X * T, 1.0, 1.0, 1.0, g)
+    kt = ma.local(s, u, X)[4]  # k / sqrt(T), only to undo the reduction of v and M
     q = v * kt * T ** 1.5 / h
-    q_law = (-k_k * X * ((3 + 2 * X) / 5 * dTdz + 2 * T / 5 * dXdz) - k_c * dTdz
-             - mun / n * dndz)
-    np.testing.assert_allclose(q, q_law, rtol=1e-10, atol=1e-12 * np.max(np.abs(q)))
+    q_law = (-k_k * X * ((3 + 2 * X) / 5 * dTdz + 2 * T / 5 * dXdz) - k_c * dTdz - mu * dndz)
+    np.testing.assert_allclose(kt * np.sqrt(T), k_k + k_c, rtol=1e-10)
+    np.testing.assert_allclose(q, q_law, rtol=1e-7, atol=1e-9 * np.max(np.abs(q)))
     nu0 = 16 / 5 * n * np.sqrt(math.pi * T)
     nu_eta = g * float(gd.nu_eta_star(e)) * nu0
     m3 = Mm * kt * T ** 1.5 / h
-    m3_law = (-(9 / 5) * n * T * X / (1.5 * nu_eta) * (kt * sq / k_kin0)
+    m3_law = (-(9 / 5) * n * T * X / (1.5 * nu_eta) * ((k_k + k_c) / k_kin)
               * ((X - 1) * dTdz + T * dXdz))
-    np.testing.assert_allclose(m3, m3_law, rtol=1e-10, atol=1e-12 * np.max(np.abs(m3)))
-    relax = t[13] * kt * T ** 1.5 / h ** 2
+    np.testing.assert_allclose(m3, m3_law, rtol=1e-9, atol=1e-11 * np.max(np.abs(m3)))
+    relax = ma._terms(s, y)[13] * kt * T ** 1.5 / h ** 2
     np.testing.assert_allclose(relax, nu_eta * n * T * (X - 1), rtol=1e-10,
                                atol=1e-300)
 

@@ -183,10 +183,10 @@ ISSUE_15 = {
                                         "the hard-wall contact layer at the floor"},
     "garzo_dufty_anisotropic": {"e0.95_L1": None, "e0.95_L2": None, "e0.90_L1": None,
                                 "e0.90_L2": None,
-                                "e0.80_L1": "T 0.122: the weighted mu lifts T 17% in the "
+                                "e0.80_L1": "T 0.131: the weighted mu lifts T in the "
                                             "rarefied top (ED isothermal there)",
-                                "e0.80_L2": "n 0.169: ED's hard-wall contact layer at the floor "
-                                            "(n averaged over one diameter: 0.097)"},
+                                "e0.80_L2": "n 0.189: ED's hard-wall contact layer at the "
+                                            "floor"},
 }
 
 
@@ -213,7 +213,7 @@ def test_issue_15_tolerances(closure, case, miss):
 # 5.3 +- 0.3 cm among the asserted cases), the theory's within one diameter of it
 T_MINIMUM = {"garzo_dufty_anisotropic": {
     "e0.80_L2": None,
-    "e0.95_L2": "8.3 cm against ED's 10.1 cm (1.5 d): the mu-driven rise above the minimum "
+    "e0.95_L2": "8.4 cm against ED's 10.1 cm (1.43 d): the mu-driven rise above the minimum "
                 "starts too low in the rarefied top"}}
 
 
