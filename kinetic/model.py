@@ -103,11 +103,12 @@ class _Model:
         # gamma h^2 / (k T), with the powers of T cancelled (no under/overflow)
         ghk = (self.gcoef * 6.0 / math.pi) * eta * G * h * h / kt
         if self.mu_coefs is not None:
+            # mu n/(k T) = pre [(1 + L)(B + C) + R] (garzo_dufty.mu_star), kept in factors:
+            # in a jammed plug G, L and D/eps reach 1e130 and more, and their product would
+            # overflow although mu n/(k T) / (D/eps) stays of order one
             P, Q, R, S, b, nu = self.mu_coefs
-            mus = ((P + Q * G) * (1.0 + L) + R + S * G * (1.0 + 0.5 * L)) * (1.0 + b * G)
-            # without the factor eps of d ln eta/du, which D carries too: cancelled
-            # analytically, so that a jammed plug (eps underflowing to 0) gives no 0/0
-            mus = (_K0 / nu) * mus * ig / kt
+            pre = (_K0 / nu) * ((1.0 + b * G) / kt) * ig
+            mus = (pre, (P + Q * G) + S * G * (0.5 + 0.5 / (1.0 + L)), R, 1.0 / (1.0 + L))
         else:
             mus = None
         return eta, eps, g, G, L, h, kt, lk, ghk, mus
@@ -117,13 +118,22 @@ class _Model:
         eta, eps, g, G, L, h, kt, lk, ghk, mus = parts
         zcG = self._collisional_stress(G, z0)
         Z = z0 + zcG
-        Dn = 1.0 + zcG * (1.0 + L) / Z  # D / eps
+        Dn = 1.0 + (zcG / Z) * (1.0 + L)  # D / eps
         D = eps * Dn  # d ln(eta Z)/du > 0
         T = h / Z
-        # mu n / (k T) times d ln eta / d ln T at fixed s: the share of the heat flux that
-        # the density gradient carries, v = w - cm (w - 1)
+        # mu n / (k T) times d ln eta / d ln T at fixed s (eps cancelled: no 0/0 where it
+        # underflows in a plug): the share of the heat flux that the density gradient
+        # carries, v = w - cm (w - 1)
         if mus is not None:
-            cm = mus / Dn
+            pre, BC, R, iL = mus
+            r = 1.0 / (iL + zcG / Z)  # (1 + L) / Dn
+            with np.errstate(invalid="ignore"):
+                cm = pre * (BC * r + R / Dn)
+            if not np.all(np.isfinite(cm)):
+                # g0 itself overflowed (eps = 0): the limit G, L -> inf of the same ratio
+                P, Q, R, S, b, nu = self.mu_coefs
+                cm = np.where(np.isfinite(cm), cm, (_K0 / nu) * (Q + 0.5 * S) * b
+                              / (self.kA2 + 1e-300))
             if self.cl.knudsen:
                 # 1/Kn = barometric height / mean free path = sqrt(2) pi n g0 T = 6 sqrt(2) G T;
                 # in the two-temperature gas n falls over T_z/(m g), so T_z = X T there

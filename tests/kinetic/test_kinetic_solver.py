@@ -505,3 +505,14 @@ def test_huge_bed_no_warning_flood():
         warnings.simplefilter("error")
         df = kinetic.solve(N_A=1e9, d=D, m=M, e=0.5, A=1e-3, f=50.0, closure="lun")
     assert df.attrs["status"] is Status.PLUG
+
+
+@pytest.mark.parametrize("closure", sorted(kinetic.CLOSURE_SETS))
+def test_deep_plug_table_is_finite(closure):
+    """N_A d^2 = 1e9, e = 0.8: a plug where eps = 1 - eta/eta_max underflows to 1e-130 and
+    g0 reaches 1e89; every column of the table is still a finite number (mu n/(k T) over
+    d ln(eta Z)/d ln eta, both carrying eps, is of order one: no 0/0, no inf/inf)."""
+    df = kinetic.solve(N_A=1e9 / D ** 2, d=D, m=M, e=0.8, A=1e-3, f=50.0, closure=closure)
+    assert df.attrs["status"] is Status.PLUG
+    bad = {c: int((~np.isfinite(df[c])).sum()) for c in df.columns}
+    assert not any(bad.values()), bad
