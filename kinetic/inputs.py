@@ -26,7 +26,8 @@ class Status(IntEnum):
     BC_TOLERANCE = 5  #: solve_bvp could not meet the boundary-condition tolerance
     CHECK_FAILED = 6  #: converged, but a post-solve conservation check failed
     NOT_APPLICABLE = 7  #: the closure set does not apply to this bed (an ideal gas needing
-    #: eta >= 1); the message names the set to use instead
+    #: eta >= 1, or a two-temperature profile outside 0 < T_z/T < 3); the message says
+    #: where and names the set to use instead
 
 
 class KineticError(RuntimeError):

@@ -478,12 +478,30 @@ def _finish(bed, cl, opts, gs, attrs, t_start, strict):
                      f"is off by about nu0^2/8 = {100 * nu0 ** 2 / 8:.2g}% (more beyond "
                      "nu0 ~ 1); use a closure with floor_flux='exact'")
     X = df["T_z"].to_numpy() / np.where(T > 0, T, np.nan) if len(df) else np.ones(1)
-    if cl.anisotropy and np.nanmax(X) >= 3.0:
-        i = int(np.nanargmax(X))
-        notes.append(f"T_z/T = {X[i]:.3g} >= 3 at z = {df['z'].iloc[i]:.3g} m: T_x < 0 there, "
-                     "the two-temperature Gaussian closure is beyond its range (a nearly "
-                     "ballistic, strongly inelastic floor layer)")
-    if notes:
+    if cl.anisotropy and np.any(np.isfinite(X)):
+        # T_x = (3 - X) T/2 and T_z = X T must both be positive for the Gaussian closure
+        out = []
+        if np.nanmax(X) >= 3.0:
+            i = int(np.nanargmax(X))
+            out.append(f"T_z/T = {X[i]:.4g} >= 3 (T_x < 0) at z = {df['z'].iloc[i]:.3g} m "
+                       f"({np.count_nonzero(X >= 3.0)} of {len(X)} rows, from z = "
+                       f"{df['z'].to_numpy()[X >= 3.0].min():.3g} to "
+                       f"{df['z'].to_numpy()[X >= 3.0].max():.3g} m)")
+        if np.nanmin(X) <= 0.0:
+            i = int(np.nanargmin(X))
+            out.append(f"T_z/T = {X[i]:.4g} <= 0 (T_z <= 0) at z = {df['z'].iloc[i]:.3g} m "
+                       f"({np.count_nonzero(X <= 0.0)} of {len(X)} rows)")
+        if out:
+            why = ("; ".join(out) + ": the two-temperature Gaussian closure is beyond its "
+                   "range 0 < T_z/T < 3 (a nearly ballistic, strongly inelastic floor layer)")
+            notes.append(why)
+            if status in (Status.CONVERGED, Status.CHECK_FAILED):
+                status = Status.NOT_APPLICABLE
+                msg = (f"closure {cl.name!r} does not apply: " + why + "; solve_bvp "
+                       + ("converged" if converged else "did not converge")
+                       + ", the table is its profile. Use a one-temperature set "
+                       "(closure='garzo_dufty_knudsen')")
+    if notes and status is not Status.NOT_APPLICABLE:
         msg += "; note: " + "; ".join(notes)
     attrs.update(nu0=nu0, notes=notes,
         floor_anisotropy=float(model.floor_anisotropy_y(sol.y[:, 0]))

@@ -218,12 +218,21 @@ def test_guess_across_the_two_models_and_profile_at(one_layer):
     assert p["T_z"].iloc[0] == pytest.approx(a["T_z"].iloc[0], rel=1e-12)
 
 
-def test_beyond_the_gaussian_range_is_said():
-    """e = 0.1, one layer: the floor layer reaches T_z/T >= 3 (T_x < 0), which no Gaussian
-    can have; the result says so in its message and notes instead of passing silently."""
+def test_beyond_the_gaussian_range_is_not_applicable():
+    """e = 0.1, one layer: the floor layer reaches T_z/T >= 3 (T_x = (3 - X) T/2 < 0), which
+    no Gaussian can have; the result is NOT_APPLICABLE, not success, and its message says
+    where and how large (the table is kept to look at); an e = 0.8 bed inside the range stays
+    CONVERGED with no such note."""
     df = kinetic.solve(N_A=1 / D ** 2, d=D, m=M, e=0.1, A=1e-3, f=50.0, closure=ANISO)
-    X = (df["T_z"] / df["T"]).max()
-    assert X >= 3.0
-    assert any("T_x < 0" in n for n in df.attrs["notes"]) and "T_x < 0" in df.attrs["message"]
+    X = (df["T_z"] / df["T"]).to_numpy()
+    assert X.max() >= 3.0
+    a = df.attrs
+    assert a["status"] is kinetic.Status.NOT_APPLICABLE and not a["success"]
+    assert "T_x < 0" in a["message"] and f"{X.max():.4g}" in a["message"]
+    z = df["z"].to_numpy()[int(np.argmax(X))]
+    assert f"z = {z:.3g} m" in a["message"]
+    with pytest.raises(kinetic.SolverError, match="does not apply"):
+        kinetic.raise_for_status(df)
     ok = kinetic.solve(N_A=1 / D ** 2, d=D, m=M, e=0.8, A=1e-3, f=50.0, closure=ANISO)
+    assert ok.attrs["status"] is kinetic.Status.CONVERGED
     assert not any("T_x < 0" in n for n in ok.attrs["notes"])
