@@ -467,9 +467,12 @@ CLOSURE_SETS["garzo_dufty_anisotropic"] = Closure(
     transport="garzo_dufty", knudsen=True, anisotropy=True,
     description="garzo_dufty_knudsen with two temperatures T_z, T_x: the Grad-closed moment "
                 "equations of the column for T_z/T and the traceless third moment "
-                "(hydrostatics with n T_z, anisotropic kinetic heat flux, collisional "
+                "(hydrostatics with n T_z and the Grad-Enskog collisional stress "
+                "2(1+e) eta g0 n T (3+2X)/5, anisotropic kinetic heat flux, collisional "
                 "relaxation at nu_eta), the floor's Q_xxz = 0 and the exact floor flux at "
-                "the floor's own T_z; no fitted constant")
+                "the floor's own T_z; no fitted constant, but the Enskog factor kappa/kappa_kin "
+                "on the third moment is a choice made after a first comparison with "
+                "event-driven data")
 
 LIMIT_SETS: dict[str, Closure] = {
     "dilute": Closure("dilute", "one", "ideal", "lun", "small_amplitude", eta_jam=1.0,
@@ -529,11 +532,16 @@ def get_closure(closure) -> Closure:
         ``T_x = T_y``: the anisotropy ``T_z / T`` and the traceless third moment are
         unknowns of the boundary-value problem, from the moment equations of the column
         closed by an anisotropic Gaussian (Grad; the third moment as in the regularised
-        13-moment equations), hydrostatics balances ``n T_z`` plus the collisional stress,
-        the kinetic heat flux is driven by ``X d[(3 + 2X) T/5]/dz``, the floor keeps
+        13-moment equations), hydrostatics balances ``n T_z`` plus the collisional stress
+        of the anisotropic Gaussian, ``2(1 + e) eta g0 n T (3 + 2X)/5`` (Grad-Enskog), the
+        kinetic heat flux is driven by ``X d[(3 + 2X) T/5]/dz``, the floor keeps
         horizontal velocities (``Q_xxz = 0``) and its flux is the exact one at the floor's
-        own ``T_z`` (:class:`kinetic.model._AnisotropicModel`).  Its local limit is Grad's
-        ``1 + a``.
+        own ``T_z`` (:class:`kinetic.model._AnisotropicModel`).  The dense (Enskog) parts of
+        the third-moment laws are not derived but taken by analogy: the Enskog factor
+        ``kappa / kappa_kin`` on the third moment is a choice, made after a first comparison
+        with event-driven hard spheres (some enhancement is forced, its form is not).  In
+        the local limit ``X`` is Grad's ``1 + a``, but the set is not garzo_dufty_knudsen
+        there: its kinetic conductivity carries ``X (3 + 2X)/5``.
     ``dilute`` (in :data:`LIMIT_SETS`, not in ``CLOSURE_SETS``: for shallow beds only)
         the Boltzmann limit of eq. 19 / ``lun``: ``g0 = 1``, ideal-gas pressure ``P = n T``,
         Lun dissipation ``(1 - e^2)``, conductivity ``(75/64) d^-2 sqrt(T/(pi m))``,

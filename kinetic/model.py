@@ -368,37 +368,54 @@ class _AnisotropicModel(_Model):
 
     The moment equations of the steady column (no mean flow), the kinetic moments closed
     by a Gaussian with the two temperatures (Grad, Commun. Pure Appl. Math. 2, 331 (1949),
-    anisotropic form), derived here:
+    anisotropic form); the Boltzmann-level (dilute) laws are derived, their dense (Enskog)
+    parts are taken by analogy:
 
-    - hydrostatics balances the vertical stress ``P_zz = n T (X + zc G)`` (kinetic part
-      ``n T_z``, collisional part as in the isotropic set);
-    - the ``c_z^3`` and ``c_x^2 c_z`` moments: with ``d(n T_z)/dz = -n m g`` the gravity
-      terms cancel and the fluxes are driven by gradients of the temperatures alone,
+    - hydrostatics balances the vertical stress
+      ``P_zz = n T [X + 2(1 + e) eta g0 (3 + 2X)/5]``: kinetic part ``n T_z``, collisional
+      part the Enskog transfer of a Gaussian of temperature tensor ``Theta``,
+      ``P^c_ij = (1+e)/4 d^3 g0 n^2 Int dk k_i k_j (k.Theta.k)
+      = (1+e)(pi/15) d^3 g0 n^2 (delta_ij tr Theta + 2 Theta_ij)`` (``Theta`` in energy
+      units, the integral over the unit sphere), whose ``zz`` part is
+      the isotropic ``2(1+e) eta g0 n T`` times ``(3T + 2T_z)/(5T)`` (the Grad-Enskog
+      ``P^c = b rho g0 [p + (2/5) Pi]``, cf. Jenkins & Richman, Arch. Ration. Mech. Anal. 87,
+      355 (1985));
+    - the ``c_z^3`` and ``c_x^2 c_z`` moments of the Boltzmann gas: with
+      ``d(n T_z)/dz = -n m g`` the gravity terms cancel and the fluxes are driven by
+      gradients of the temperatures alone,
       ``(n T_z/m) d(3 T_z + 2 T_x)/dz / 2 = -nu_q q`` and
-      ``(6/5)(n T_z/m) d(T_z - T_x)/dz = -nu_m m3``: so the heat flux is
-      ``q = -kappa_k X d[(3 + 2X) T/5]/dz - kappa_c dT/dz - mu dn/dz`` (``kappa_k`` the
-      kinetic part ``kappa0 (A0/g0 + A1 eta)``, the isotropic case ``X = 1`` is the
-      published law) and ``m3 = -(9/5)(n T X/(m nu_m)) d[(X - 1) T]/dz`` (the linear,
-      gravity-free form is the third moment of Struchtrup & Torrilhon's regularised
-      13-moment equations, Phys. Fluids 15, 2668 (2003)), with ``nu_m = (3/2) nu_eta``,
-      the ratio of the relaxation rates of the traceless third moment and the shear stress
-      for Maxwell molecules (Truesdell & Muncaster, "Fundamentals of Maxwell's kinetic
-      theory", 1980), a choice from theory.  In a dense gas collisional transfer carries
-      this flux too; it is taken enhanced as the heat flux is, by ``kappa / kappa_kin``
-      (``kappa_kin = kappa0 A0/g0`` the purely kinetic conductivity), an assumption by
-      analogy with Enskog's transport coefficients (by kinetic transport alone the
-      anisotropy made at a dense floor cannot leave it: ``X`` would exceed 3, ``T_x < 0``);
+      ``(6/5)(n T_z/m) d(T_z - T_x)/dz = -nu_m m3``: so the heat flux is taken as
+      ``q = -kappa_k X d[(3 + 2X) T/5]/dz - kappa_c dT/dz - mu dn/dz``, ``kappa_k =
+      kappa0 (A0/g0 + A1 eta)`` the terms of garzo_dufty's ``kappa`` in ``1/g0`` and
+      ``eta``, ``kappa_c`` its term in ``eta^2 g0`` (the isotropic case ``X = 1`` is the
+      published law; at Enskog level the factor ``X (3 + 2X)/5`` on all of ``kappa_k``,
+      and the omitted ``-dP^c_zz/dz`` terms of these moments, are an analogy, not
+      derived), and ``m3 = -(9/5)(n T X/(m nu_m)) d[(X - 1) T]/dz`` times the Enskog
+      factor below (the linear, gravity-free form is the third moment of Struchtrup &
+      Torrilhon's regularised 13-moment equations, Phys. Fluids 15, 2668 (2003)), with
+      ``nu_m = (3/2) nu_eta``, the ratio of the relaxation rates of the traceless third
+      moment and the shear stress for Maxwell molecules (Truesdell & Muncaster,
+      "Fundamentals of Maxwell's kinetic theory", 1980), a choice from theory.  In a dense
+      gas collisional transfer carries this flux too; it is taken enhanced as the heat
+      flux is, by ``kappa / kappa_kin`` (``kappa_kin = kappa0 A0/g0`` the purely kinetic
+      conductivity).  This factor is a choice, not derived, and it was chosen after a first
+      comparison with event-driven hard spheres: some enhancement is forced (by kinetic
+      transport alone the anisotropy made at a dense floor cannot leave it, ``X`` exceeds
+      3, ``T_x < 0``), but its form is free and it decides the two-layer temperatures;
     - the traceless ``zz`` moment: ``d((8/15) q + m3)/dz = -nu_eta n T (X - 1)`` with the
       shear-stress collision frequency ``nu_eta = g0 nu_eta*(e) nu0`` of
       :func:`garzo_dufty.nu_eta_star`, ``nu0 = (16/5) n d^2 sqrt(pi T/m)``, and
       ``dq/dz = -gamma``.  Where ``m3``'s gradient is negligible this is the local Grad
-      excess ``X = 1 + a`` of :func:`garzo_dufty.normal_stress_coefficient`.
+      excess ``X = 1 + a`` of :func:`garzo_dufty.normal_stress_coefficient` (Grad's limit
+      for ``X`` only: the heat flux there still carries ``X (3 + 2X)/5``).
 
     Boundary conditions, both derived: the smooth floor changes only ``c_z``, so no flux of
     ``m c_x^2`` crosses it, ``Q_xxz(0) = 0``, hence ``Q_zzz(0) = 2 q(0)`` and
     ``m3(0) = (4/5) q(0)``; at the cut ``m3 = 0`` (no gas above).  The floor flux is the
     exact phase average over a Maxwellian of the floor's own vertical temperature
-    ``X(0) T(0)`` (it depends on the vertical velocities only).  In the collisionless top
+    ``X(0) T(0)`` (it depends on the vertical velocities only, and on the weight ``N m g``
+    through the wall's contact theorem: no pair straddles the wall, so the impact rate is
+    ``P(0)/sqrt(2 pi m T_z)`` whatever the collisional stress).  In the collisionless top
     ``nu_eta -> 0`` and ``X`` freezes: the isothermal anisotropic atmosphere, an exact
     collisionless steady state.  ``w = -d ln T/ds`` solves the linear relation of ``v`` to
     ``(w, dX/ds)``; ``dX/ds = (X - 1) w - beta M``.
@@ -414,7 +431,7 @@ class _AnisotropicModel(_Model):
         super().__init__(bed, cl, depth, drive_scale)
         ee = cl.effective_e(bed.e)
         nue = float(_gd.nu_eta_star(ee))
-        # dX/ds = (X - 1) w - beta M from the m3 law: beta = (5/9) nu_m k_kin / (n sqrt(T) X)
+        # dX/ds = (X - 1) w - beta M from the m3 law: beta = (5/9) nu_m k_kin / (n T X)
         # in model units (M is reduced with k, the law carries k/k_kin), and with
         # nu_m = (3/2) g0 nu_eta* nu0, k_kin/sqrt(T) = kA0/g0 the powers of eta, T, g0 cancel
         self.beta_c = (8.0 * _SQRT_PI / 3.0) * nue * self.kA0
