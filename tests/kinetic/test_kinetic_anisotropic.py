@@ -203,17 +203,20 @@ def test_jacobian_matches_central_differences(wref):
 def test_guess_across_the_two_models_and_profile_at(one_layer):
     """A one-temperature solution starts the two-temperature solve and back (map_guess
     reads T with each model's own X), reaching the same profile as from scratch within
-    1e-4 relative in T (the solver's tol 1e-6 on the residuals, amplified by the profile's
-    conditioning); profile_at reproduces the table's floor row exactly (same spline)."""
+    1e-6 relative in T, compared through profile_at (each solution's own collocation
+    spline, so no interpolation between the two meshes enters): two solves to the solver's
+    tol 1e-6 differ by about that tol (tol 1e-6 against 1e-8 moves T by 1e-7 here);
+    profile_at reproduces the table's floor row exactly (same spline)."""
     kw = dict(N_A=1 / D ** 2, d=D, m=M, A=1e-3, f=50.0, e=0.8)
     a = one_layer[0.8]
     b = kinetic.solve(**kw, closure="garzo_dufty_knudsen")
     c = kinetic.solve(**kw, closure=ANISO, guess=b)
     d = kinetic.solve(**kw, closure="garzo_dufty_knudsen", guess=a)
+    x = np.linspace(0.0, 1.0 - 1e-6, 501)
     for ref, got in ((a, c), (b, d)):
         assert got.attrs["solver_info"]["guess"] == "previous solution"
-        T = np.interp(ref["x"], got["x"], got["T"])
-        np.testing.assert_allclose(T, ref["T"], rtol=1e-4)
+        np.testing.assert_allclose(kinetic.profile_at(got, x)["T"],
+                                   kinetic.profile_at(ref, x)["T"], rtol=1e-6)
     p = kinetic.profile_at(a, [0.0])
     assert p["T_z"].iloc[0] == pytest.approx(a["T_z"].iloc[0], rel=1e-12)
 

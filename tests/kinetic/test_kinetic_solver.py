@@ -516,3 +516,67 @@ def test_deep_plug_table_is_finite(closure):
     assert df.attrs["status"] is Status.PLUG
     bad = {c: int((~np.isfinite(df[c])).sum()) for c in df.columns}
     assert not any(bad.values()), bad
+
+
+def _aniso_laws(p, cl, e):
+    """(P_zz, q law, q_n law, gamma) of the two-temperature set from the table's columns and
+    public functions only: P_zz = n T_z + 2(1+e) eta g0 n T (3 + 2X)/5 (Grad-Enskog),
+    q = -kappa_k X d[(3+2X)T/5]/dz - kappa_c dT/dz - mu dn/dz with garzo_dufty's kappa
+    split into its terms in (1/g0, eta) and eta^2 g0, mu with the exobase weight at T_z."""
+    z, n, T, Tz, eta = (p[c].to_numpy() for c in ("z", "n", "T", "T_z", "eta"))
+    X = Tz / T
+    g0 = cl.g0_of(eta)
+    Pzz = n * Tz + 2 * (1 + e) * eta * g0 * n * T * (3 + 2 * X) / 5
+    A0, A1, A2 = (float(a) for a in kinetic.garzo_dufty.kappa_coefficients(e))
+    k0 = (75 / 64) / D ** 2 * np.sqrt(T / (np.pi * M))
+    k_k, k_c = k0 * (A0 / g0 + A1 * eta), k0 * A2 * eta ** 2 * g0
+    mu = cl.mu_of(n, T, D, M, e) * kinetic.closures.knudsen_factor(n, Tz, D, M, 9.81, g0)
+    qn = -mu * np.gradient(n, z)
+    q = -k_k * X * np.gradient((3 + 2 * X) * T / 5, z) - k_c * np.gradient(T, z) + qn
+    return Pzz, q, qn, cl.dissipation_of(n, T, D, M, e)
+
+
+@pytest.mark.parametrize("e", [0.8, 0.95])
+def test_anisotropic_profile_satisfies_the_dimensional_equations(e):
+    # the solved two-temperature bed in SI units against its laws written from public
+    # functions (_aniso_laws): P = P_zz to round-off, dP/dz = -m g n, q and its q_n part,
+    # dq/dz = -gamma and the floor's exact flux at the floor's own T_z; centred differences
+    # on the fine spline (as for the one-temperature sets): 1e-5, 1e-4 on dq/dz
+    name = "garzo_dufty_anisotropic"
+    df = kinetic.solve(**{**FLUID, "e": e, "closure": name}, tol=1e-8)
+    assert df.attrs["status"] is Status.CONVERGED
+    cl = kinetic.get_closure(name)
+    p = kinetic.profile_at(df, -np.expm1(-np.linspace(0.0, 8.0, 40001)))
+    z, n, P, J, gam = (p[c].to_numpy() for c in ("z", "n", "P", "J", "gamma"))
+    Pzz, q, qn, gam_law = _aniso_laws(p, cl, e)
+    np.testing.assert_allclose(P, Pzz, rtol=1e-12)
+    np.testing.assert_allclose(gam, gam_law, rtol=1e-12)
+    inner = slice(5, -5)
+    np.testing.assert_allclose(np.gradient(P, z)[inner], (-M * 9.81 * n)[inner], rtol=1e-5,
+                               atol=1e-5 * M * 9.81 * n[0])
+    np.testing.assert_allclose(J[inner], q[inner], rtol=1e-5, atol=1e-5 * J[0])
+    np.testing.assert_allclose(p["q_n"].to_numpy()[inner], qn[inner], rtol=1e-5,
+                               atol=1e-5 * J[0])
+    np.testing.assert_allclose(np.gradient(J, z)[inner], -gam[inner], rtol=1e-4,
+                               atol=1e-5 * gam[0])
+    J0 = float(kinetic.closures.floor_flux_exact(P[0], p["T_z"].iloc[0], M, FLUID["A"],
+                                                 FLUID["f"], 1.0))
+    assert J[0] == pytest.approx(J0, rel=1e-9)
+
+
+def test_anisotropic_top_cutoff_and_tol_independence():
+    # as for the one-temperature sets: m3 = 0 at the cut is exact for a collisionless top
+    # (every odd moment of its even f vanishes), so the cut moves nothing by 1e-6 (the
+    # review measured 2e-7 for delta 1e-4); tol tightened 100-fold moves T and X by less
+    # than the looser tol
+    x = np.linspace(0.0, 1 - 1e-4, 301)
+    kw = {**FLUID, "e": 0.8, "closure": "garzo_dufty_anisotropic"}
+    prof = {dl: kinetic.profile_at(kinetic.solve(**kw, delta=dl, tol=1e-8), x)
+            for dl in (1e-4, 1e-6)}
+    ref, p = prof[1e-6], prof[1e-4]
+    for col in ("T", "T_z", "eta"):
+        assert np.max(np.abs(p[col] / ref[col] - 1)) < 1e-6, col
+    assert np.max(np.abs(p["J"] - ref["J"])) < 1e-6 * ref["J"].iloc[0]
+    loose = kinetic.profile_at(kinetic.solve(**kw, tol=1e-6), x)
+    for col in ("T", "T_z"):
+        assert np.max(np.abs(loose[col] / ref[col] - 1)) < 1e-6, col
