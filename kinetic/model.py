@@ -107,8 +107,9 @@ class _Model:
             # in a jammed plug G, L and D/eps reach 1e130 and more, and their product would
             # overflow although mu n/(k T) / (D/eps) stays of order one
             P, Q, R, S, b, nu = self.mu_coefs
+            iL = 1.0 / (1.0 + L)
             pre = (_K0 / nu) * ((1.0 + b * G) / kt) * ig
-            mus = (pre, (P + Q * G) + S * G * (0.5 + 0.5 / (1.0 + L)), R, 1.0 / (1.0 + L))
+            mus = (pre * ((P + Q * G) + S * G * (0.5 + 0.5 * iL)), pre * R, iL)
         else:
             mus = None
         return eta, eps, g, G, L, h, kt, lk, ghk, mus
@@ -118,18 +119,17 @@ class _Model:
         eta, eps, g, G, L, h, kt, lk, ghk, mus = parts
         zcG = self._collisional_stress(G, z0)
         Z = z0 + zcG
-        Dn = 1.0 + (zcG / Z) * (1.0 + L)  # D / eps
+        cz = zcG / Z
+        Dn = 1.0 + cz * (1.0 + L)  # D / eps
         D = eps * Dn  # d ln(eta Z)/du > 0
         T = h / Z
         # mu n / (k T) times d ln eta / d ln T at fixed s (eps cancelled: no 0/0 where it
         # underflows in a plug): the share of the heat flux that the density gradient
         # carries, v = w - cm (w - 1)
         if mus is not None:
-            pre, BC, R, iL = mus
-            r = 1.0 / (iL + zcG / Z)  # (1 + L) / Dn
-            with np.errstate(invalid="ignore"):
-                cm = pre * (BC * r + R / Dn)
-            if not np.all(np.isfinite(cm)):
+            pbc, pr, iL = mus
+            cm = pbc / (iL + cz) + pr / Dn  # 1/(iL + cz) = (1 + L)/Dn
+            if not np.isfinite(cm).all():
                 # g0 itself overflowed (eps = 0): the limit G, L -> inf of the same ratio
                 P, Q, R, S, b, nu = self.mu_coefs
                 cm = np.where(np.isfinite(cm), cm, (_K0 / nu) * (Q + 0.5 * S) * b
