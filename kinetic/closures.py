@@ -136,8 +136,8 @@ class Closure:
     (0: smooth spheres).  ``knudsen``: weight ``mu`` by the exobase factor
     :func:`knudsen_factor` (the density-gradient heat flux vanishes in the collisionless
     top of the bed).  ``normal_stress``: the vertical stress of the static bed carries the
-    Burnett-order excess ``P_zz = n T (Z + a)`` of
-    :func:`garzo_dufty.normal_stress_coefficient` (the pressure of these closures is then
+    Burnett-order excess of :func:`garzo_dufty.normal_stress_coefficient`, ``T_z = X T``,
+    ``X = 1 + a``, with ``P_zz = n T [X + 2(1+e) eta g0 (3 + 2X)/5]`` (Grad-Enskog; the pressure of these closures is then
     ``P_zz``, the one hydrostatics balances), and the floor sees ``T_z = (1 + a) T``.
     ``knudsen_weight``: the form of that factor, ``"exobase"`` (``1 - exp(-1/Kn)``, the
     default) or ``"bosanquet"`` (``1/(1 + Kn)``), see :func:`knudsen_factor`.
@@ -354,10 +354,12 @@ class Closure:
         return 0.0
 
     def compressibility(self, eta, e):
-        """``Z = P / (n T)`` [-] (eq. 20 corrected: ``1 + 4 G`` elastic, ``1 + 2(1+e) G``
-        inelastic, 1 ideal)."""
+        """``Z = P_zz / (n T)`` [-] (eq. 20 corrected: ``1 + 4 G`` elastic, ``1 + 2(1+e) G``
+        inelastic, 1 ideal); with the normal stress ``X = 1 + a``, ``X + 2(1+e) G (3+2X)/5``
+        (Grad-Enskog: the collisional stress of a Gaussian with ``T_z = X T``)."""
         eta = np.asarray(eta, dtype=float)
-        return self._z0(e) + self._zcoef(e) * eta * self.g0_of(eta)
+        X = self._z0(e)
+        return X + self._zcoef(e) * eta * self.g0_of(eta) * (0.6 + 0.4 * X)
 
     # ---- the dimensional closures, bound to this set
     def pressure_of(self, n, T, d, e):
@@ -459,8 +461,8 @@ CLOSURE_SETS["garzo_dufty_knudsen"] = Closure(
     transport="garzo_dufty", knudsen=True, normal_stress=True,
     description="garzo_dufty with two corrections beyond Navier-Stokes (not in the published "
                 "theory, no fitted constant): mu weighted by the exobase factor "
-                "1 - exp(-1/Kn), and Grad's normal-stress excess P_zz = nT(Z + a) with the "
-                "floor flux at T_z = (1 + a) T")
+                "1 - exp(-1/Kn), and Grad's normal-stress excess T_z = (1 + a) T, in "
+                "P_zz = nT[1 + a + 2(1+e) eta g0 (1 + 2a/5)] and the floor flux")
 
 CLOSURE_SETS["garzo_dufty_anisotropic"] = Closure(
     "garzo_dufty_anisotropic", "ma_ahmadi", "inelastic", "garzo_dufty", "exact",
@@ -524,9 +526,9 @@ def get_closure(closure) -> Closure:
         ``garzo_dufty`` with two corrections beyond Navier-Stokes, each derived, none
         fitted: ``mu`` weighted by the exobase factor :func:`knudsen_factor` (the
         collisionless top is an isothermal atmosphere), and the Grad normal-stress excess of
-        the static bed, ``P_zz = n T (Z + a)``
-        (:func:`garzo_dufty.normal_stress_coefficient`), with the floor flux at the bulk's
-        vertical temperature ``(1 + a) T``.
+        the static bed, ``T_z = (1 + a) T``
+        (:func:`garzo_dufty.normal_stress_coefficient`) in ``P_zz = n T [1 + a + 2(1+e) eta
+        g0 (1 + 2a/5)]`` (Grad-Enskog) and in the floor flux.
     ``garzo_dufty_anisotropic``
         ``garzo_dufty`` with the exobase weight of ``mu`` and two temperatures, ``T_z`` and
         ``T_x = T_y``: the anisotropy ``T_z / T`` and the traceless third moment are
@@ -722,9 +724,10 @@ def _eta_of_u(u, emax):
 
 def _log_etaz_and_slope(self, eta, eps, dlog_eta, e):
     """ln(eta Z) and d ln(eta Z)/du in the logit variable u (internal)."""
-    c = self._zcoef(e)
+    X = self._z0(e)
+    c = self._zcoef(e) * (0.6 + 0.4 * X)  # Grad-Enskog: see compressibility
     g, dlg = self._g0_and_slope(eta, eps)
-    Z = self._z0(e) + c * eta * g
+    Z = X + c * eta * g
     dZ = c * g * (1.0 + eta * dlg)  # dZ/deta
     deta_du = eta * eps
     return np.log(eta * Z), dlog_eta + dZ * deta_du / Z

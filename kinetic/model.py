@@ -147,10 +147,12 @@ class _Model:
             cm = np.zeros_like(eta)
         return eta, eps, T, h, kt, ghk, D, lk, cm
 
-    def _collisional_stress(self, G, z0):
-        """Collisional part of ``P_zz / (n T)``: ``2(1 + e) G`` (isotropic, as in the
-        published equation of state)."""
-        return self.zc * G
+    def _collisional_stress(self, G, X):
+        """Collisional part of ``P_zz / (n T)`` for a Gaussian with ``T_z = X T``:
+        ``2(1 + e) G (3 + 2X)/5`` (Grad-Enskog, ``P^c = b rho chi [p + (2/5) Pi]``; Jenkins &
+        Richman, Arch. Ration. Mech. Anal. 87, 355, 1985); the published isotropic
+        ``2(1 + e) G`` at X = 1 (no normal-stress excess)."""
+        return self.zc * G * (0.6 + 0.4 * X)
 
     def dissipation(self, s, u):
         """Dimensionless gamma (units m g^(3/2) d^(-5/2))."""
@@ -440,11 +442,6 @@ class _AnisotropicModel(_Model):
 
     def local(self, s, u, X=None):
         return self._local_at(self._u_parts(s, u), self.z0 if X is None else X)
-
-    def _collisional_stress(self, G, X):
-        """Collisional part of ``P_zz / (n T)`` for the anisotropic Gaussian:
-        ``2(1 + e) G (3 + 2X)/5`` (Grad-Enskog, ``P^c = b rho chi [p + (2/5) Pi]``)."""
-        return self.zc * G * (0.6 + 0.4 * X)
 
     def _u_parts_memo(self, s, u):
         """_u_parts, the last value kept per mesh size: solve_bvp alternates between the

@@ -181,8 +181,9 @@ def test_dissipation_with_a2():
 
 
 def test_pressure():
-    # garzo_dufty: GD99's p; garzo_dufty_knudsen: the vertical stress P_zz = p + a n T
-    # (Grad's excess); the eta(P, T) inversion is the inverse of each
+    # garzo_dufty: GD99's p; garzo_dufty_knudsen: the vertical stress of a Gaussian with
+    # T_z = X T, X = 1 + a (Grad's excess): P_zz = n T [X + 2(1+e) eta g0 (3 + 2X)/5]
+    # (Grad-Enskog); the eta(P, T) inversion is the inverse of each
     eta = np.linspace(0.01, 0.6, 20)
     n = 6 * eta / (math.pi * D ** 3)
     pure = kinetic.get_closure("garzo_dufty")
@@ -190,8 +191,8 @@ def test_pressure():
     Z = gd.pressure_factor(eta, pure.g0_of(eta), 0.8)
     a = float(gd.normal_stress_coefficient(0.8))
     np.testing.assert_allclose(pure.pressure_of(n, 1e-4, D, 0.8), n * 1e-4 * Z, rtol=1e-13)
-    np.testing.assert_allclose(corr.pressure_of(n, 1e-4, D, 0.8), n * 1e-4 * (Z + a),
-                               rtol=1e-13)
+    np.testing.assert_allclose(corr.pressure_of(n, 1e-4, D, 0.8),
+                               n * 1e-4 * (1 + a + (Z - 1) * (3 + 2 * (1 + a)) / 5), rtol=1e-13)
     for cl in (pure, corr):
         P = cl.pressure_of(n, 1e-4, D, 0.8)
         np.testing.assert_allclose(cl.eta_of(P, 1e-4, D, 0.8), eta, rtol=1e-10)

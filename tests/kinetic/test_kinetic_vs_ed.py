@@ -55,19 +55,20 @@ ASSERTED = ["e0.95_L1", "e0.95_L2", "e0.90_L1", "e0.90_L2", "e0.80_L1", "e0.80_L
 # measured on edref's final tables (relative L2 T / n): lun 0.025/0.096 0.035/0.072
 # 0.066/0.134 0.076/0.112 0.096/0.162 0.174/0.178; garzo_dufty (as published) 0.065/0.097
 # 0.048/0.070 0.141/0.136 0.098/0.110 0.348/0.169 0.240/0.179; garzo_dufty_knudsen
-# 0.035/0.083 0.035/0.070 0.056/0.111 0.072/0.110 0.094/0.133 0.186/0.178
+# 0.037/0.081 0.038/0.070 0.057/0.104 0.078/0.111 0.097/0.118 0.203/0.182 (its P_zz
+# with the Grad-Enskog collisional part)
 PURE_MISSES = {
     "e0.90_L1": "T 0.141: the Navier-Stokes mu heats the rarefied top (T ~ n^(-mu*/kappa*))",
     "e0.80_L1": "T 0.348, n 0.169: the Navier-Stokes mu heats the rarefied top",
     "e0.80_L2": "T 0.240, n 0.179: rarefied top, anisotropic bulk, wall contact layer",
 }
 KNUDSEN_MISSES = {
-    "e0.80_L2": "T 0.186, n 0.178: bulk anisotropy (ED T_z/T 1.15-1.2, Grad gives 1.12), the "
+    "e0.80_L2": "T 0.203, n 0.182: bulk anisotropy (ED T_z/T 1.15-1.2, Grad gives 1.12), the "
                 "hard-wall contact layer and mean-free-path gradients at the floor",
 }
 KNUDSEN_WORSE = {
     **KNUDSEN_MISSES,
-    "e0.95_L1": "T 0.035 against lun's 0.025: ED's top is isothermal within 1%, the weighted "
+    "e0.95_L1": "T 0.037 against lun's 0.025: ED's top is isothermal within 1%, the weighted "
                 "mu still lifts T 3% above its minimum (5% above ED in the top), lun is 3% "
                 "below ED there",
 }

@@ -179,7 +179,7 @@ ISSUE_15 = {
                     "e0.80_L2": "T 0.240: rarefied top, anisotropic bulk, wall layer"},
     "garzo_dufty_knudsen": {"e0.95_L1": None, "e0.95_L2": None, "e0.90_L1": None,
                             "e0.90_L2": None, "e0.80_L1": None,
-                            "e0.80_L2": "T 0.186, n 0.178: bulk anisotropy (ED T_z/T 1.15-1.2), "
+                            "e0.80_L2": "T 0.203, n 0.182: bulk anisotropy (ED T_z/T 1.15-1.2), "
                                         "the hard-wall contact layer at the floor"},
     "garzo_dufty_anisotropic": {"e0.95_L1": None, "e0.95_L2": None, "e0.90_L1": None,
                                 "e0.90_L2": None,
