@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from studies.experiments import breakdown as bd
+from studies.experiments.breakdown import study as bd
 from studies.lab.autocorrelation import integrated_autocorrelation_time, period_means
 
 

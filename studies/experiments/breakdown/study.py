@@ -40,15 +40,16 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..bed import PaperBed
-from ..cli import executor_from, study_parser
-from ..compare import closure_sets
-from ..lab.autocorrelation import integrated_autocorrelation_time, period_means
-from ..lab.cache import CaseCache, code_hash, sweep, versions
-from ..lab.driver import run as drive
-from ..lab.fields import ProfileObserver
-from ..lab.storage import write_json, write_table
-from ..lab.stress import StressObserver
+from ...bed import PaperBed
+from ...cli import executor_from, study_parser
+from ...compare import closure_sets
+from ...lab.autocorrelation import integrated_autocorrelation_time, period_means
+from ...lab.cache import CaseCache, code_hash, sweep, versions
+from ...lab.driver import run as drive
+from ...lab.fields import ProfileObserver
+from ...lab.storage import write_json, write_table
+from ...lab.stress import StressObserver
+from .heatflux import PhaseBookingObserver, heat_flux_columns
 
 __all__ = ["MAP", "QUICK", "DEM_SUBSET", "DRIVES", "TC_LADDER", "layers_to_n", "map_bed",
            "case_config", "measure_case", "case_rows", "crossing", "boundaries", "first_broken",
@@ -73,7 +74,8 @@ MIN_WINDOW = 2.0
 #: the raw profiles written beside the table (``profiles.parquet``), per case
 PROFILE_COLUMNS = ("z", "n_density", "n_density_se", "eta", "T", "T_se", "Tz", "Tz_se", "T_local",
                    "Ek", "Ekz", "gamma", "gamma_se", "P_zz_kin", "P_zz_kin_se", "q_z_kin",
-                   "q_z_kin_se", "P_zz", "q_z")
+                   "q_z_kin_se", "P_zz", "q_z", "q_z_pec", "q_z_pec_se", "J_z_lab", "q_z_drive",
+                "q_z_coll")
 
 
 def layers_to_n(layers, bed=PaperBed()) -> int:
@@ -83,13 +85,26 @@ def layers_to_n(layers, bed=PaperBed()) -> int:
     return max(1, int(round(layers * bed.area / bed.diameter ** 2)))
 
 
-def map_bed(e, layers, drive) -> PaperBed:
-    """The paper's spheres, box and elastic floor; N from the depth, restitution e, smooth."""
+def map_bed(e, layers, drive, youngs_modulus=None) -> PaperBed:
+    """The paper's spheres, box and elastic floor; N from the depth, restitution e, smooth.
+    ``youngs_modulus`` [Pa] (default the paper's 1e8) sets E and G together (G = E as the
+    paper's table prints), the stiffness axis of the soft spheres."""
     if drive not in DRIVES:
         raise ValueError(f"drive: must be one of {sorted(DRIVES)}, got {drive!r}")
     A, f = DRIVES[drive]
+    stiff = {}
+    if youngs_modulus is not None:
+        E = float(youngs_modulus)
+        if not (math.isfinite(E) and E > 0):
+            raise ValueError(f"youngs_modulus: must be a finite number > 0 Pa, got {youngs_modulus}")
+        stiff = {"youngs_modulus": E, "shear_modulus": E}
     return PaperBed(amplitude=A, frequency=f, n=layers_to_n(layers), restitution=float(e),
-                    friction=0.0, floor_restitution=1.0, floor_friction=0.0)
+                    friction=0.0, floor_restitution=1.0, floor_friction=0.0, **stiff)
+
+
+def _config_bed(config) -> PaperBed:
+    return map_bed(config["restitution"], config["layers"], config["drive"],
+                   config.get("youngs_modulus"))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,23 +142,47 @@ QUICK_STATISTICS = Statistics(transient=1.0, min_duration=4.0, max_duration=8.0,
                               groups_target=10, groups_min=5, max_groups=20)
 
 
-def case_config(e, layers, drive, engine="ed_bed", stats=Statistics(), seed=0) -> dict:
-    """The JSON-able configuration of one case (the key of the case cache)."""
-    map_bed(e, layers, drive)
-    return {"kind": "breakdown", "restitution": float(e), "layers": float(layers),
-            "drive": drive, "engine": engine, "seed": int(seed),
-            "statistics": dataclasses.asdict(stats)}
+def case_config(e, layers, drive, engine="ed_bed", stats=Statistics(), seed=0, tc=None,
+                youngs_modulus=None) -> dict:
+    """The JSON-able configuration of one case (the key of the case cache). ``tc`` [s] fixes
+    the TC rule's t_c of a hard-sphere engine (no ladder: an event storm fails the case);
+    ``youngs_modulus`` [Pa] stiffens the spheres (``map_bed``), and softdem's time step then
+    follows the Hertz contact time, dt = dt_paper (E / 1e8 Pa)^(-2/5) (``_dem_time_step``)."""
+    map_bed(e, layers, drive, youngs_modulus)
+    c = {"kind": "breakdown", "restitution": float(e), "layers": float(layers),
+         "drive": drive, "engine": engine, "seed": int(seed),
+         "statistics": dataclasses.asdict(stats)}
+    if tc is not None:
+        if not (isinstance(tc, (int, float)) and math.isfinite(tc) and tc > 0):
+            raise ValueError(f"tc: must be a finite number > 0 s, got {tc!r}")
+        c["tc"] = float(tc)
+    if youngs_modulus is not None:
+        c["youngs_modulus"] = float(youngs_modulus)
+    return c
 
 
 def _has_tc_rule(engine) -> bool:
     """Whether the engine's Options carry the TC rule's t_c (the hard-sphere engines)."""
-    from ..lab.protocol import engine as registered
+    from ...lab.protocol import engine as registered
     return "tc" in {f.name for f in dataclasses.fields(registered(engine).module.Options)}
 
 
-def _engine_options(engine, edges, tc):
+def _dem_time_step(bed: PaperBed) -> float:
+    """softdem's step [s] for ``bed``: its default step for the paper's stiffness (E = 1e8 Pa),
+    scaled by the Hertz contact time's E^(-2/5) (Johnson, Contact Mechanics, eq. 11.47), so
+    that every stiffness resolves a contact with the same number of steps."""
+    import softdem
+    paper = dataclasses.replace(bed, youngs_modulus=PaperBed.youngs_modulus,
+                                shear_modulus=PaperBed.shear_modulus)
+    scene = paper.softdem_scene()
+    # softdem.Options.dt's default: 0.2 Rayleigh times, or the contact damping's bound
+    dt = min(0.2 * scene.rayleigh_time(), softdem.contact.damping_time_step(scene))
+    return dt * (bed.youngs_modulus / PaperBed.youngs_modulus) ** -0.4
+
+
+def _engine_options(engine, edges, tc, dt=None):
     """The engine's Options booking dissipation (and stress, when it can) on ``edges``."""
-    from ..lab.protocol import engine as registered
+    from ...lab.protocol import engine as registered
     mod = registered(engine).module
     names = {f.name for f in dataclasses.fields(mod.Options)}
     kw = {"dissipation_edges": tuple(map(float, edges))}
@@ -153,14 +192,22 @@ def _engine_options(engine, edges, tc):
         kw["tc"] = tc
     if "overlap_bound" in names:     # a soft-sphere engine: the sweeps' bound (studies.lab.measurement)
         kw["overlap_bound"] = 0.25
+    if dt is not None and "dt" in names:
+        kw["dt"] = float(dt)
     return mod.Options(**kw)
 
 
-def _measure_once(bed, engine, st: Statistics, tc, seed, wall0):
+def _measure_once(bed, engine, st: Statistics, tc, seed, wall0, dt=None):
     edges = bed.edges(st.bin_width_d * bed.diameter, st.z_max)
     scene, state = bed.gas_state(engine, seed)
-    from ..lab.protocol import engine as registered
-    sim = registered(engine).simulation(scene, state, _engine_options(engine, edges, tc))
+    from ...lab.protocol import engine as registered
+    options = _engine_options(engine, edges, tc, dt)
+    with warnings.catch_warnings():
+        # softdem warns on a step above its Rayleigh bound, which the stiffness axis sets on
+        # purpose (the contact time, not the Rayleigh time, limits a frictionless contact)
+        warnings.filterwarnings("ignore", message=".*dt.*", category=RuntimeWarning)
+        sim = registered(engine).simulation(scene, state, options)
+    books = getattr(options, "stress_edges", None) is not None
     period, nph = bed.period, st.n_phase
     interval = period / nph
     shift = 0.5 / nph - (bed.phase / (2 * np.pi)) % 1.0
@@ -168,6 +215,10 @@ def _measure_once(bed, engine, st: Statistics, tc, seed, wall0):
     bp = max(1, int(round(st.block_seconds * bed.frequency)))
     obs = ProfileObserver(edges, bed.area, n_phase=nph, block_samples=nph * bp, n_blocks=st.groups_min)
     sobs = StressObserver(edges, bed.area, n_phase=nph, block_samples=nph * bp, n_blocks=st.groups_min)
+    observers = [obs, sobs]
+    if books:
+        observers.append(PhaseBookingObserver(edges, bed.area, n_phase=nph,
+                                              block_samples=nph * bp, n_blocks=st.groups_min))
     sim.advance_to(first)
     wall_transient = time.perf_counter() - wall0
     start = sim.ledger.to_dict()
@@ -177,7 +228,7 @@ def _measure_once(bed, engine, st: Statistics, tc, seed, wall0):
     while True:
         left = st.wall_cap - (time.perf_counter() - wall0)
         res = drive(sim, first + target * period, sample_interval=interval, first_sample=t_now,
-                    observers=[obs, sobs], progress=False, wall_limit=max(left, 1.0),
+                    observers=observers, progress=False, wall_limit=max(left, 1.0),
                     description=f"{engine} e={bed.restitution} N={bed.n}")
         sim = res.simulation
         ledgers.append(res.ledger)
@@ -192,23 +243,27 @@ def _measure_once(bed, engine, st: Statistics, tc, seed, wall0):
         if target * period >= 0.999 * need:
             break
         target = int(np.ceil(min(st.max_duration, 1.1 * need) * bed.frequency / bp)) * bp
-    return sim, obs, sobs, led, start, first, wall_transient, capped, edges
+    return sim, observers, led, start, first, wall_transient, capped, edges
 
 
 def measure_case(config: dict) -> pd.DataFrame:
     """Run one case (module level: picklable for executors): the profile table (``z``, the
     ``ProfileObserver`` columns, ``Tz``, the ``StressObserver`` columns) with ``attrs`` holding
-    the run summary and the per-group profiles (``groups``: n [m^-3], T, Tz [J], gamma)."""
+    the run summary and the per-group profiles (``groups``: n [m^-3], T, Tz [J], gamma).
+    With ``config['tc']`` only that t_c is run; with ``config['youngs_modulus']`` softdem's
+    step follows the contact time (``_dem_time_step``)."""
     st = Statistics(**config["statistics"])
-    bed = map_bed(config["restitution"], config["layers"], config["drive"])
+    bed = _config_bed(config)
     engine = config["engine"]
-    from ..lab.protocol import engine as registered
+    dt = (_dem_time_step(bed) if "youngs_modulus" in config and engine == "softdem" else None)
+    from ...lab.protocol import engine as registered
     failures = registered(engine).failures
     wall0 = time.perf_counter()
     storms = []
-    for tc in (TC_LADDER if _has_tc_rule(engine) else (None,)):
+    ladder = ((config["tc"],) if "tc" in config else TC_LADDER) if _has_tc_rule(engine) else (None,)
+    for tc in ladder:
         try:
-            out = _measure_once(bed, engine, st, tc, config.get("seed", 0), time.perf_counter())
+            out = _measure_once(bed, engine, st, tc, config.get("seed", 0), time.perf_counter(), dt)
             break
         except failures as exc:
             storms.append(f"tc={tc}: {type(exc).__name__}: {str(exc)[:200]}")
@@ -217,8 +272,8 @@ def measure_case(config: dict) -> pd.DataFrame:
         t.attrs.update({"status": "FAILED", "message": " | ".join(storms), "config": config,
                         "wall": time.perf_counter() - wall0})
         return t
-    sim, obs, sobs, led, start, first, wall_transient, capped, edges = out
-    return _case_table(bed, engine, st, tc, storms, sim, obs, sobs, led, start, first,
+    sim, observers, led, start, first, wall_transient, capped, edges = out
+    return _case_table(bed, engine, st, tc, storms, sim, observers, led, start, first,
                        wall_transient, capped, time.perf_counter() - wall0)
 
 
@@ -243,8 +298,9 @@ def _tz_and_groups(obs, groups, area, dz):
     return whole, per
 
 
-def _case_table(bed, engine, st, tc, storms, sim, obs, sobs, led, start, first, wall_transient,
+def _case_table(bed, engine, st, tc, storms, sim, observers, led, start, first, wall_transient,
                 capped, wall):
+    obs, sobs = observers[:2]
     nph = st.n_phase
     ke = period_means(led["kinetic_translational"].to_numpy(), nph)
     tau, window = integrated_autocorrelation_time(ke, bed.period) if ke.size >= 4 else (np.nan, np.nan)
@@ -269,6 +325,9 @@ def _case_table(bed, engine, st, tc, storms, sim, obs, sobs, led, start, first, 
     for c in stress.columns:
         if c != "z":
             prof[c] = stress[c].to_numpy()[:nz]
+    if len(observers) > 2:
+        for c, v in heat_flux_columns(sobs, observers[2], groups=ng).items():
+            prof[c] = v[:nz]
     end = sim.ledger.to_dict()
     coll = end.get("collisions", 0) - start.get("collisions", 0)
     tce = end.get("tc_elastic", 0) - start.get("tc_elastic", 0)
@@ -276,6 +335,7 @@ def _case_table(bed, engine, st, tc, storms, sim, obs, sobs, led, start, first, 
     summary = {
         "engine": engine, "restitution": bed.restitution, "N": bed.n, "A": bed.amplitude,
         "f": bed.frequency, "Gamma": bed.Gamma, "tc": tc, "tc_failed": storms,
+        "youngs_modulus": bed.youngs_modulus, "dt": float(getattr(sim, "dt", np.nan) or np.nan),
         "status": "CAPPED" if capped else "FINISHED", "capped": bool(capped),
         "transient": float(first), "duration": duration, "tau_KE": float(tau),
         "tau_window": float(window), "n_groups": ng, "group_seconds": duration / ng,
@@ -347,13 +407,24 @@ def _local(closure, bed, n, T):
     return P, kappa, mu, gamma
 
 
+def _window(w):
+    """Centred running-mean weights spanning ``w`` bins: w taps for odd w, and for even w
+    w + 1 taps with half weights at the ends (an even-length 'same' convolution would shift
+    the mean by half a bin)."""
+    if w % 2:
+        return np.ones(w) / w
+    k = np.ones(w + 1)
+    k[0] = k[-1] = 0.5
+    return k / w
+
+
 def _smooth(a, w):
-    """Running mean over ``w`` bins of the finite values (normalised convolution)."""
+    """Centred running mean over ``w`` bins of the finite values (normalised convolution)."""
     a = np.asarray(a, float)
     ok = np.isfinite(a)
     if w <= 1:
         return a
-    k = np.ones(w)
+    k = _window(w)
     with np.errstate(invalid="ignore", divide="ignore"):
         s = np.convolve(np.where(ok, a, 0.0), k, mode="same") / np.convolve(ok * 1.0, k, mode="same")
     return np.where(ok, s, np.nan)
@@ -370,7 +441,7 @@ def _constitutive(prof, bed, mask, closure, detail=False):
     dz = np.gradient(z)
     w = max(1, int(round(bed.diameter / np.median(dz))))
     n_raw = prof["n_density"].to_numpy(float)
-    n = np.convolve(np.nan_to_num(n_raw), np.ones(w) / w, mode="same")
+    n = np.convolve(np.nan_to_num(n_raw), _window(w), mode="same")
     T = _smooth(np.where(n_raw > 0, prof["T"].to_numpy(float), np.nan), w)
     occ = np.nonzero(n_raw > 0)[0]
     interior = np.zeros(z.size, bool)
@@ -388,11 +459,26 @@ def _constitutive(prof, bed, mask, closure, detail=False):
     if prof.attrs.get("collisional") == "booked":
         out["err_eos_booked"] = _rel_l2(np.where(good, P, np.nan),
                                         np.where(good, _smooth(prof["P_zz"], w), np.nan))
-    # energy balance: the flux through a height is the dissipation above it (steady state)
+    # energy balance: the flux through a height is the dissipation above it (steady state),
+    # above the floor's reach only (the floor's impulses act at centre heights up to A + R: the
+    # energy they inject lies partly above a lower height), one running mean (d / 2) higher
     g = np.nan_to_num(prof["gamma"].to_numpy(float))
     q_bal = np.cumsum((g * dz)[::-1])[::-1] - 0.5 * g * dz
     q_law = -kappa * np.gradient(T, z) - mu * np.gradient(n, z)
-    out["err_q"] = _rel_l2(np.where(good, q_law, np.nan), np.where(good, q_bal, np.nan))
+    flux_ok = good & (z > bed.amplitude + bed.radius + 0.5 * bed.diameter)
+    out["err_q"] = _rel_l2(np.where(flux_ok, q_law, np.nan), np.where(flux_ok, q_bal, np.nan))
+    if "q_z_pec" in prof and np.isfinite(prof["q_z_pec"].to_numpy(float)).any():
+        # the measured heat flux, the drive-locked transport removed (``heatflux``)
+        q_meas = _smooth(prof["q_z_pec"], w)
+        out["err_q_meas"] = _rel_l2(np.where(flux_ok, q_law, np.nan),
+                                    np.where(flux_ok, q_meas, np.nan))
+        J = _smooth(prof["J_z_lab"], w)
+        # the booking against the energy balance (closure-free: equal in a steady state)
+        out["J_balance"] = _rel_l2(np.where(flux_ok, J, np.nan),
+                                   np.where(flux_ok, _smooth(q_bal, w), np.nan))
+        drv = _smooth(prof["q_z_drive"], w)
+        out["drive_share"] = _rel_l2(np.where(flux_ok, J - drv, np.nan),
+                                     np.where(flux_ok, J, np.nan))
     gs = _smooth(g, w)
     out["err_gamma"] = _rel_l2(np.where(good, gamma, np.nan), np.where(good, gs, np.nan))
     if detail:
@@ -443,14 +529,14 @@ def _case_scalars(prof, bed):
     # beyond random close packing (0.64) no closure set applies: the share of the spheres in
     # bins whose one-diameter running mean of eta exceeds 0.6 (a crystal or a plug)
     w = max(1, int(round(d / np.median(np.diff(z))))) if z.size > 1 else 1
-    eta_d = np.convolve(np.nan_to_num(eta), np.ones(w) / w, mode="same")
+    eta_d = np.convolve(np.nan_to_num(eta), _window(w), mode="same")
     row["dense_fraction"] = float(cnt[eta_d > 0.6].sum() / max(cnt.sum(), 1e-300))
     return row
 
 
 def case_rows(config: dict, prof: pd.DataFrame, n_boot=200, seed=0) -> list:
     """One row per closure set for a measured case (the module docstring's columns)."""
-    bed = map_bed(config["restitution"], config["layers"], config["drive"])
+    bed = _config_bed(config)
     at = dict(prof.attrs)
     groups = at.pop("groups", {})
     # pandas deep-copies attrs at every column access: keep the group profiles out of them
@@ -553,7 +639,8 @@ def boundaries(table, levels=(0.1, 0.2)) -> pd.DataFrame:
     (``crossing``), over the usable cases only (``usable``: at least ``MIN_WINDOW`` of
     statistics in two or more groups)."""
     rows = []
-    cols = [c for c in ("err_T", "err_n", "err_eos", "err_q", "err_gamma") if c in table]
+    cols = [c for c in ("err_T", "err_n", "err_eos", "err_q", "err_q_meas", "err_gamma")
+            if c in table]
     t = table[table["closure"].notna()]
     if "usable" in t:
         t = t[t["usable"].astype(bool)]
@@ -571,11 +658,17 @@ def boundaries(table, levels=(0.1, 0.2)) -> pd.DataFrame:
 
 
 def first_broken(bounds, level=0.1) -> pd.DataFrame:
-    """Per drive, closure set and e: which local relation (equation of state, heat flux,
-    cooling) crosses ``level`` at the shallowest depth on the deep side, from ``boundaries``;
+    """Per drive, closure set and e: which local relation (equation of state, heat flux (the
+    measured ``err_q_meas`` where booked, else the balance's ``err_q``), cooling) crosses ``level`` at the shallowest depth on the deep side, from ``boundaries``;
     'never' (nowhere within ``level``) counts as depth 0, 'beyond' as infinitely deep."""
     b = bounds[(bounds["level"] == level) & (bounds["side"] == "deep")
-               & bounds["error"].isin(["err_eos", "err_q", "err_gamma"])]
+               & bounds["error"].isin(["err_eos", "err_q", "err_q_meas", "err_gamma"])]
+    # the measured heat flux replaces the balance's (which carries the drive-locked transport)
+    # where the engine booked it
+    measured = b["error"].eq("err_q_meas") & b["kind"].ne("no data")
+    b = b[~b["error"].eq("err_q_meas") | measured]
+    if measured.any():
+        b = b[b["error"] != "err_q"]
     rows = []
     for (drive, closure, e), g in b.groupby(["drive", "closure", "restitution"]):
         depth = np.select([g["kind"] == "beyond", g["kind"] == "never"], [np.inf, 0.0],
@@ -711,7 +804,7 @@ def _canon(config) -> str:
 def _measured(folder) -> dict:
     """{canonical configuration: table} of every finished breakdown case in a cache folder."""
     import json
-    from ..lab.storage import read_table
+    from ...lab.storage import read_table
     out = {}
     for meta in Path(folder).glob("*.json"):
         try:
@@ -756,7 +849,7 @@ def plot_maps(table, path, drive=None):
     err_n, err_eos, err_q, err_gamma (colour clipped at 1; 10% white and 20% red contours),
     and a row of the case's own figures (T/Ek, T_local/Ek, Kn at mid-bed, nu t_contact,
     TC-elastic fraction); the paper's bed starred."""
-    from ..figures import save_figure, subplots
+    from ...figures import save_figure, subplots
     t = table[(table["engine"] == "ed_bed") & table["closure"].notna()]
     if len(t) == 0:
         raise ValueError("no ED rows to map")
@@ -787,7 +880,7 @@ def plot_boundaries(bounds, path):
     """Deep-side N_L*(e) with error bars, per drive and closure set, for err_T and err_n at 10%
     (solid) and 20% (dashed); open markers where the error stays below the level to the
     deepest bed measured (a lower bound)."""
-    from ..figures import save_figure, subplots
+    from ...figures import save_figure, subplots
     b = bounds[bounds["error"].isin(["err_T", "err_n"]) & (bounds["side"] == "deep")]
     if len(b) == 0:
         raise ValueError("no boundaries to draw")
@@ -816,7 +909,7 @@ def plot_boundaries(bounds, path):
 def plot_profiles(cases, path):
     """ED profiles n(z), T(z) (bands: 2 SE) against every closure set's, one column per case;
     ``cases``: list of (config, profile table)."""
-    from ..figures import save_figure, subplots
+    from ...figures import save_figure, subplots
     if not cases:
         raise ValueError("no profiles to draw")
     fig, axes = subplots(2, len(cases), figsize=(3.4 * len(cases), 6), squeeze=False,
