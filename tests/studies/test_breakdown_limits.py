@@ -97,3 +97,16 @@ def test_limits_command_answers_help(capsys):
     with pytest.raises(SystemExit) as exc:
         main(["breakdown", "limits", "--help"])
     assert exc.value.code == 0 and "t_c" in capsys.readouterr().out
+
+
+def test_dense_groups_counts_the_groups_holding_a_cluster():
+    # bins of d / 4; one group with a slab of eta = 0.65 three diameters thick holding most
+    # spheres, two dilute (eta = 0.1): the cluster is present in 1 of 3 groups
+    bed = bd.map_bed(0.9, 8.0, "A1mm_f50")
+    vol = np.pi * bed.diameter ** 3 / 6
+    n_dense = np.r_[np.full(8, 0.1), np.full(12, 0.65), np.full(8, 0.1)] / vol
+    n_dilute = np.full(28, 0.1) / vol
+    prof = pd.DataFrame({"z": np.arange(28) * bed.diameter / 4})
+    prof.attrs.update({"bin_width": bed.diameter / 4,
+                       "groups": {"n": [n_dense.tolist(), n_dilute.tolist(), n_dilute.tolist()]}})
+    assert lm.dense_groups(prof, bed) == pytest.approx(1 / 3, rel=1e-12)

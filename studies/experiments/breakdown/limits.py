@@ -34,9 +34,11 @@ import pandas as pd
 from ...cli import executor_from, study_parser
 from ...lab.cache import CaseCache, sweep, versions
 from ...lab.storage import write_json, write_table
-from .study import Statistics, _config_bed, _measured, _canon, case_config, case_rows, measure_case
+from .study import (Statistics, _canon, _config_bed, _measured, _window, case_config, case_rows,
+                    measure_case)
 
-__all__ = ["POINTS", "DRIVE", "TCS", "MODULI", "LIMITS_STATISTICS", "limit_configs",
+__all__ = ["POINTS", "DRIVE", "TCS", "MODULI", "LIMITS_STATISTICS", "CLUSTER_SHARE", "limit_configs",
+           "dense_groups", "summary",
            "bed_temperature", "profile_difference", "limits", "plot_limits", "main"]
 
 POINTS = ((0.9, 8.0), (0.5, 8.0), (0.9, 16.0), (0.5, 16.0))
@@ -49,15 +51,40 @@ MASK_FRACTION = 0.05
 
 
 def limit_configs(points=POINTS, drive=DRIVE, tcs=TCS, moduli=MODULI,
-                  engines=("ed_bed", "softdem"), stats=LIMITS_STATISTICS) -> list:
-    """Case configurations, point by point: ED at each t_c, then softdem at each modulus."""
+                  engines=("ed_bed", "softdem"), stats=LIMITS_STATISTICS, seeds=(0,)) -> list:
+    """Case configurations, point by point and seed by seed (the lattice gas's jitter and
+    velocities, ``PaperBed.gas_state``): ED at each t_c, then softdem at each modulus."""
     out = []
     for e, L in points:
-        if "ed_bed" in engines:
-            out += [case_config(e, L, drive, "ed_bed", stats, tc=tc) for tc in tcs]
-        if "softdem" in engines:
-            out += [case_config(e, L, drive, "softdem", stats, youngs_modulus=E) for E in moduli]
+        for seed in seeds:
+            if "ed_bed" in engines:
+                out += [case_config(e, L, drive, "ed_bed", stats, seed, tc=tc) for tc in tcs]
+            if "softdem" in engines:
+                out += [case_config(e, L, drive, "softdem", stats, seed, youngs_modulus=E)
+                        for E in moduli]
     return out
+
+
+#: a bed holds a dense cluster when more than this share of its spheres sits where eta,
+#: averaged over one diameter, exceeds 0.6 (``study``'s ``dense_fraction``)
+CLUSTER_SHARE = 0.1
+
+
+def dense_groups(prof, bed) -> float:
+    """The fraction of the statistics groups in which the bed holds a dense cluster
+    (``CLUSTER_SHARE``): near 0 or 1 when the state lasts the window, between when it comes
+    and goes."""
+    g = prof.attrs.get("groups") or {}
+    if not g:
+        return np.nan
+    Gn = np.nan_to_num(np.asarray(g["n"], float))
+    w = max(1, int(round(bed.diameter / prof.attrs["bin_width"])))
+    vol = math.pi * bed.diameter ** 3 / 6
+    share = []
+    for n in Gn:
+        eta = np.convolve(n * vol, _window(w), mode="same")
+        share.append(n[eta > 0.6].sum() / max(n.sum(), 1e-300))
+    return float(np.mean(np.array(share) > CLUSTER_SHARE))
 
 
 def bed_temperature(prof) -> tuple:
@@ -115,17 +142,19 @@ def _case_row(config, prof, n_boot):
             "err_q_meas_se", "J_balance", "drive_share", "err_gamma", "wall", "tc_failed",
             "usable")
     return {"engine": config["engine"], "restitution": config["restitution"],
-            "layers": config["layers"], "N": bed.n, "tc": config.get("tc", np.nan),
+            "layers": config["layers"], "seed": config.get("seed", 0), "N": bed.n,
+            "tc": config.get("tc", np.nan),
             "youngs_modulus": bed.youngs_modulus, "dt": prof.attrs.get("dt", np.nan),
             "T_bed": T_bed, "T_bed_se": T_se,
             "Ek_bed": prof.attrs.get("bulk", {}).get("Ek", np.nan),
+            "clustered_groups": dense_groups(prof, bed) if len(prof) else np.nan,
             **{k: r.get(k, np.nan) for k in keep}}
 
 
 def _differences(cases, profiles, configs):
     import ed_bed
     rows = []
-    for (e, L), g in cases.groupby(["restitution", "layers"], sort=False):
+    for (e, L, seed), g in cases.groupby(["restitution", "layers", "seed"], sort=False):
         ed = g[(g["engine"] == "ed_bed") & g["T_bed"].notna()].sort_values("tc", ascending=False)
         dem = g[(g["engine"] == "softdem") & g["T_bed"].notna()].sort_values("youngs_modulus")
         pairs = [(a, b, "ed t_c") for a, b in zip(ed.index[:-1], ed.index[1:])]
@@ -135,7 +164,7 @@ def _differences(cases, profiles, configs):
         for ia, ib, kind in pairs:
             a, b = cases.loc[ia], cases.loc[ib]
             pa, pb = profiles[ia], profiles[ib]
-            row = {"restitution": e, "layers": L, "compare": kind,
+            row = {"restitution": e, "layers": L, "seed": seed, "compare": kind,
                    "ref": _label(a), "other": _label(b)}
             for q, name in (("T", "T"), ("n_density", "n")):
                 row[f"diff_{name}"], row[f"noise_{name}"] = profile_difference(pa, pb, q)
@@ -161,15 +190,44 @@ def _label(r):
     return f"dem E={r['youngs_modulus']:.0e}"
 
 
+def summary(cases) -> pd.DataFrame:
+    """Per point, engine and setting (t_c or E), over the seeds: the mean bed T, its spread
+    (``T_bed_seed_se``: the SE of the seeds' mean; within one run ``T_bed_se`` misses a state
+    that lasts the window), the share of the groups with a dense cluster (``clustered_time``,
+    ``dense_groups``) over the seeds, and the means of the
+    TC-elastic fraction, nu t_H and the dense fraction."""
+    rows = []
+    c = cases.assign(tc=cases["tc"].fillna(0.0))
+    for key, g in c.groupby(["restitution", "layers", "engine", "tc", "youngs_modulus"], sort=False):
+        g = g[g["T_bed"].notna()]
+        if len(g) == 0:
+            continue
+        T = g["T_bed"].to_numpy(float)
+        rows.append(dict(zip(("restitution", "layers", "engine", "tc", "youngs_modulus"), key),
+                         seeds=len(g), T_bed=T.mean(),
+                         T_bed_seed_se=T.std(ddof=1) / np.sqrt(len(T)) if len(T) > 1 else np.nan,
+                         T_bed_min=T.min(), T_bed_max=T.max(),
+                         clustered_time=g["clustered_groups"].mean(),
+                         **{k: g[k].mean() for k in ("tc_fraction", "nu_tcontact", "t_contact",
+                                                     "dense_fraction", "err_q", "err_q_meas",
+                                                     "J_balance", "drive_share", "duration",
+                                                     "wall")}))
+    out = pd.DataFrame(rows)
+    if len(out):
+        out.loc[out["tc"] == 0.0, "tc"] = np.nan
+    return out
+
+
 def limits(points=POINTS, drive=DRIVE, tcs=TCS, moduli=MODULI, engines=("ed_bed", "softdem"),
            stats=LIMITS_STATISTICS, out="studies_out/breakdown_limits", cache=None,
-           executor=None, max_workers=None, progress=True, n_boot=40, only_cached=False):
+           executor=None, max_workers=None, progress=True, n_boot=40, only_cached=False,
+           seeds=(0,)):
     """Run (or read from the cache) the limit cases; returns (cases, differences) and writes
-    ``limits_cases.*``, ``limits_differences.*``, ``limits_profiles.parquet`` and
-    ``limits.png`` under ``out``."""
+    ``limits_cases.*``, ``limits_summary.*`` (``summary``), ``limits_differences.*``,
+    ``limits_profiles.parquet`` and ``limits.png`` under ``out``."""
     out = Path(out)
     cache = CaseCache(out / "cases" if cache is None else cache)
-    configs = limit_configs(points, drive, tcs, moduli, engines, stats)
+    configs = limit_configs(points, drive, tcs, moduli, engines, stats, seeds)
     wall0 = time.perf_counter()
     found = _measured(cache.folder)
     tables = [found.get(_canon(c)) for c in configs]
@@ -192,16 +250,18 @@ def limits(points=POINTS, drive=DRIVE, tcs=TCS, moduli=MODULI, engines=("ed_bed"
     out.mkdir(parents=True, exist_ok=True)
     write_table(cases, out / "limits_cases")
     write_table(diffs, out / "limits_differences")
+    write_table(summary(cases) if len(cases) else pd.DataFrame(), out / "limits_summary")
     raw = [p[[c for c in ("z", "n_density", "n_se", "T", "T_se", "eta", "Ek", "q_z_pec",
                           "q_z_pec_se", "J_z_lab", "q_z_drive") if c in p]].assign(
                engine=c["engine"], restitution=c["restitution"], layers=c["layers"],
+               seed=c.get("seed", 0),
                tc=c.get("tc", np.nan), youngs_modulus=_config_bed(c).youngs_modulus)
            for c, p in zip(configs, profiles.values()) if len(p)]
     if raw:
         write_table(pd.concat(raw, ignore_index=True), out / "limits_profiles")
     write_json(out / "limits_config.json",
                {"points": [list(p) for p in points], "drive": drive, "tcs": list(tcs),
-                "moduli": list(moduli), "engines": list(engines),
+                "moduli": list(moduli), "engines": list(engines), "seeds": list(seeds),
                 "statistics": dataclasses.asdict(stats),
                 "wall_seconds": time.perf_counter() - wall0, "versions": versions()})
     try:
@@ -254,6 +314,7 @@ def main(argv=None) -> int:
     p.add_argument("--moduli", default=None, help="comma-separated E [Pa]")
     p.add_argument("--min-duration", type=float, default=None)
     p.add_argument("--wall-cap", type=float, default=None)
+    p.add_argument("--seeds", default="0", help="comma-separated seeds of the start")
     p.add_argument("--from-cache", action="store_true", help="analyse the cached cases only")
     a = p.parse_args(argv)
     points = (tuple(tuple(float(v) for v in s.split(":")) for s in a.points.split(","))
@@ -267,12 +328,15 @@ def main(argv=None) -> int:
         stats = dataclasses.replace(stats, wall_cap=a.wall_cap)
     cases, diffs = limits(points, tcs=tcs, moduli=moduli, engines=tuple(a.engines.split(",")),
                           stats=stats, out=a.out, cache=a.cache, executor=executor_from(a),
-                          max_workers=a.workers, only_cached=a.from_cache)
-    cols = ["engine", "restitution", "layers", "tc", "youngs_modulus", "T_bed", "T_bed_se",
+                          max_workers=a.workers, only_cached=a.from_cache,
+                          seeds=tuple(int(x) for x in a.seeds.split(",")))
+    cols = ["engine", "restitution", "layers", "seed", "tc", "youngs_modulus", "T_bed", "T_bed_se",
+            "clustered_groups",
             "tc_fraction", "nu_tcontact", "dense_fraction", "err_q", "err_q_meas", "J_balance",
             "capped", "duration", "wall"]
     with pd.option_context("display.max_columns", 40, "display.width", 250,
                            "display.float_format", "{:.3g}".format):
         print(cases[[c for c in cols if c in cases]])
         print(diffs)
+        print(summary(cases) if len(cases) else "")
     return 0
