@@ -219,7 +219,11 @@ def _measure_once(bed, engine, st: Statistics, tc, seed, wall0, dt=None):
     if books:
         observers.append(PhaseBookingObserver(edges, bed.area, n_phase=nph,
                                               block_samples=nph * bp, n_blocks=st.groups_min))
-    sim.advance_to(first)
+    # the transient under the wall cap too (a deep bed of low e can spend hours in it)
+    res = drive(sim, first, sample_interval=period, first_sample=period, observers=[],
+                progress=False, wall_limit=st.wall_cap, description="transient")
+    sim = res.simulation
+    transient_done = res.status == 0
     wall_transient = time.perf_counter() - wall0
     start = sim.ledger.to_dict()
     ledgers, t_now = [], first
@@ -243,7 +247,7 @@ def _measure_once(bed, engine, st: Statistics, tc, seed, wall0, dt=None):
         if target * period >= 0.999 * need:
             break
         target = int(np.ceil(min(st.max_duration, 1.1 * need) * bed.frequency / bp)) * bp
-    return sim, observers, led, start, first, wall_transient, capped, edges
+    return sim, observers, led, start, first, (wall_transient, transient_done), capped, edges
 
 
 def measure_case(config: dict) -> pd.DataFrame:
@@ -272,9 +276,11 @@ def measure_case(config: dict) -> pd.DataFrame:
         t.attrs.update({"status": "FAILED", "message": " | ".join(storms), "config": config,
                         "wall": time.perf_counter() - wall0})
         return t
-    sim, observers, led, start, first, wall_transient, capped, edges = out
-    return _case_table(bed, engine, st, tc, storms, sim, observers, led, start, first,
+    sim, observers, led, start, first, (wall_transient, transient_done), capped, edges = out
+    prof = _case_table(bed, engine, st, tc, storms, sim, observers, led, start, first,
                        wall_transient, capped, time.perf_counter() - wall0)
+    prof.attrs["transient_done"] = bool(transient_done)
+    return prof
 
 
 def _tz_and_groups(obs, groups, area, dz):
@@ -550,7 +556,9 @@ def case_rows(config: dict, prof: pd.DataFrame, n_boot=200, seed=0) -> list:
                 "tau_KE", "n_groups", "groups_over_tau", "statistics_ok", "capped", "wall",
                 "floor_power", "dissipation", "ledger_residual_rel", "collisional")}}
     base["tc_failed"] = "; ".join(at.get("tc_failed", []) or [])
-    base["usable"] = bool(at.get("duration", 0) >= MIN_WINDOW and at.get("n_groups", 0) >= 2)
+    base["transient_done"] = bool(at.get("transient_done", True))
+    base["usable"] = bool(at.get("duration", 0) >= MIN_WINDOW and at.get("n_groups", 0) >= 2
+                          and base["transient_done"])
     if len(prof) == 0 or "T" not in prof:
         return [{**base, "closure": None, "message": at.get("message", "")}]
     base.update(_case_scalars(prof, bed))
