@@ -139,7 +139,8 @@ def _case_row(config, prof, n_boot):
     keep = ("status", "capped", "duration", "n_groups", "tau_KE", "tc_fraction",
             "collision_frequency", "t_contact", "nu_tcontact", "dense_fraction", "eta_max",
             "T/Ek", "Kn_mid", "err_T", "err_n", "err_eos", "err_q", "err_q_meas",
-            "err_q_meas_se", "J_balance", "drive_share", "err_gamma", "wall", "tc_failed",
+            "err_q_meas_se", "q_scale", "err_q_shape", "J_balance", "drive_share", "err_gamma",
+            "wall", "tc_failed",
             "transient_done", "usable")
     return {"engine": config["engine"], "restitution": config["restitution"],
             "layers": config["layers"], "seed": config.get("seed", 0), "N": bed.n,

@@ -478,6 +478,13 @@ def _constitutive(prof, bed, mask, closure, detail=False):
         q_meas = _smooth(prof["q_z_pec"], w)
         out["err_q_meas"] = _rel_l2(np.where(flux_ok, q_law, np.nan),
                                     np.where(flux_ok, q_meas, np.nan))
+        # the law's form apart from its coefficients' size: the best factor s on q_law
+        # (least squares) and the error left after it
+        ok = flux_ok & np.isfinite(q_law) & np.isfinite(q_meas)
+        if ok.sum() >= 2 and np.dot(q_law[ok], q_law[ok]) > 0:
+            sc = float(np.dot(q_law[ok], q_meas[ok]) / np.dot(q_law[ok], q_law[ok]))
+            out["q_scale"] = sc
+            out["err_q_shape"] = _rel_l2(sc * q_law[ok], q_meas[ok])
         J = _smooth(prof["J_z_lab"], w)
         # the booking against the energy balance (closure-free: equal in a steady state)
         out["J_balance"] = _rel_l2(np.where(flux_ok, J, np.nan),
@@ -777,7 +784,8 @@ def breakdown(axes=MAP, engines=("ed_bed",), stats=Statistics(), out="studies_ou
     write_table(bounds, out / "boundaries")
     write_table(agree, out / "agreement")
     if len(bounds):
-        write_table(first_broken(bounds), out / "first_broken")
+        write_table(pd.concat([first_broken(bounds, lev) for lev in (0.1, 0.2)],
+                              ignore_index=True), out / "first_broken")
     raw = []
     for c, prof in zip(configs, tables):
         if len(prof):
