@@ -33,6 +33,7 @@ import pandas as pd
 
 from ...cli import executor_from, study_parser
 from ...lab.cache import CaseCache, sweep, versions
+from ...lab.fields import slab_volumes
 from ...lab.storage import write_json, write_table
 from .study import (Statistics, _canon, _config_bed, _measured, _window, case_config, case_rows,
                     measure_case)
@@ -73,16 +74,22 @@ CLUSTER_SHARE = 0.1
 def dense_groups(prof, bed) -> float:
     """The fraction of the statistics groups in which the bed holds a dense cluster
     (``CLUSTER_SHARE``): near 0 or 1 when the state lasts the window, between when it comes
-    and goes."""
+    and goes. Per group, eta(z) is the sphere volume of its centre density,
+    the sphere volume in each slab of centres at the bins' middles at its centre density
+    (``studies.lab.fields.slab_volumes``, as ``ProfileObserver``'s eta), averaged over one
+    diameter as ``dense_fraction``."""
     g = prof.attrs.get("groups") or {}
     if not g:
         return np.nan
     Gn = np.nan_to_num(np.asarray(g["n"], float))
-    w = max(1, int(round(bed.diameter / prof.attrs["bin_width"])))
-    vol = math.pi * bed.diameter ** 3 / 6
+    z = prof["z"].to_numpy(float)[:Gn.shape[1]]
+    dz = prof.attrs["bin_width"]
+    edges = np.append(z - dz / 2, z[-1] + dz / 2)
+    V = slab_volumes(edges, z, np.full(z.size, bed.radius))   # (centre bin, slab bin) [m^3]
+    w = max(1, int(round(bed.diameter / dz)))
     share = []
     for n in Gn:
-        eta = np.convolve(n * vol, _window(w), mode="same")
+        eta = np.convolve((n * dz) @ V / dz, _window(w), mode="same")
         share.append(n[eta > 0.6].sum() / max(n.sum(), 1e-300))
     return float(np.mean(np.array(share) > CLUSTER_SHARE))
 
@@ -191,11 +198,17 @@ def _label(r):
     return f"dem E={r['youngs_modulus']:.0e}"
 
 
+def _mean(x):
+    return float(np.mean(x)) if len(x) else np.nan
+
+
 def summary(cases) -> pd.DataFrame:
     """Per point, engine and setting (t_c or E), over the seeds: the mean bed T, its spread
     (``T_bed_seed_se``: the SE of the seeds' mean; within one run ``T_bed_se`` misses a state
     that lasts the window), the share of the groups with a dense cluster (``clustered_time``,
-    ``dense_groups``) over the seeds, and the means of the
+    ``dense_groups``) over the seeds, the mean T of the runs free of a cluster throughout and of
+    those clustered throughout (``T_bed_free``, ``T_bed_clustered``, with their counts), and
+    the means of the
     TC-elastic fraction, nu t_H and the dense fraction."""
     rows = []
     c = cases.assign(tc=cases["tc"].fillna(0.0))
@@ -209,6 +222,10 @@ def summary(cases) -> pd.DataFrame:
                          T_bed_seed_se=T.std(ddof=1) / np.sqrt(len(T)) if len(T) > 1 else np.nan,
                          T_bed_min=T.min(), T_bed_max=T.max(),
                          clustered_time=g["clustered_groups"].mean(),
+                         T_bed_free=_mean(g.loc[g["clustered_groups"] == 0, "T_bed"]),
+                         seeds_free=int((g["clustered_groups"] == 0).sum()),
+                         T_bed_clustered=_mean(g.loc[g["clustered_groups"] == 1, "T_bed"]),
+                         seeds_clustered=int((g["clustered_groups"] == 1).sum()),
                          **{k: g[k].mean() for k in ("tc_fraction", "nu_tcontact", "t_contact",
                                                      "dense_fraction", "err_q", "err_q_meas",
                                                      "J_balance", "drive_share", "duration",
