@@ -39,7 +39,7 @@ from .study import (Statistics, _canon, _config_bed, _measured, _window, case_co
                     measure_case)
 
 __all__ = ["POINTS", "DRIVE", "TCS", "MODULI", "LIMITS_STATISTICS", "CLUSTER_SHARE", "limit_configs",
-           "dense_groups", "summary",
+           "dense_groups", "summary", "dem_against_ed",
            "bed_temperature", "profile_difference", "limits", "plot_limits", "main"]
 
 POINTS = ((0.9, 8.0), (0.5, 8.0), (0.9, 16.0), (0.5, 16.0))
@@ -226,6 +226,7 @@ def summary(cases) -> pd.DataFrame:
                          seeds_free=int((g["clustered_groups"] == 0).sum()),
                          T_bed_clustered=_mean(g.loc[g["clustered_groups"] == 1, "T_bed"]),
                          seeds_clustered=int((g["clustered_groups"] == 1).sum()),
+                         T_bed_se=g["T_bed_se"].mean(),
                          **{k: g[k].mean() for k in ("tc_fraction", "nu_tcontact", "t_contact",
                                                      "dense_fraction", "err_q", "err_q_meas",
                                                      "J_balance", "drive_share", "duration",
@@ -234,6 +235,37 @@ def summary(cases) -> pd.DataFrame:
     if len(out):
         out.loc[out["tc"] == 0.0, "tc"] = np.nan
     return out
+
+
+def dem_against_ed(summ) -> pd.DataFrame:
+    """Per point and modulus: softdem's bed T against ED's at the smallest t_c run, over all
+    seeds (``dT_all``, SE from both seed spreads, or the in-run SE when one seed) and against
+    ED's runs in the same state (free of a cluster or clustered throughout, ``dT_state``), with
+    nu t_H: ED's collision frequency times the DEM's Hertz time at ED's thermal speed (t_H
+    at the same speed scales as E^(-2/5))."""
+    rows = []
+    for (e, L), g in summ.groupby(["restitution", "layers"], sort=False):
+        ed = g[g["engine"] == "ed_bed"].sort_values("tc")
+        if len(ed) == 0:
+            continue
+        r = ed.iloc[0]
+        nu = r["nu_tcontact"] / r["t_contact"]
+        for _, d in g[g["engine"] == "softdem"].iterrows():
+            state = "clustered" if d["clustered_time"] > 0.5 else "free"
+            T_state = r[f"T_bed_{state}"]
+            se_ed = r["T_bed_seed_se"] if np.isfinite(r["T_bed_seed_se"]) else r["T_bed_se"]
+            se_dem = d["T_bed_seed_se"] if np.isfinite(d["T_bed_seed_se"]) else d["T_bed_se"]
+            ratio = d["T_bed"] / r["T_bed"]
+            rows.append({"restitution": e, "layers": L, "youngs_modulus": d["youngs_modulus"],
+                         "ed_tc": r["tc"], "T_dem": d["T_bed"], "T_ed": r["T_bed"],
+                         "dT_all": ratio - 1,
+                         "dT_all_se": ratio * math.hypot(se_ed / r["T_bed"], se_dem / d["T_bed"]),
+                         "dem_state": state, "T_ed_state": T_state,
+                         "seeds_state": r[f"seeds_{state}"],
+                         "dT_state": d["T_bed"] / T_state - 1,
+                         "nu_tcontact": nu * r["t_contact"]
+                         * (d["youngs_modulus"] / r["youngs_modulus"]) ** -0.4})
+    return pd.DataFrame(rows)
 
 
 def limits(points=POINTS, drive=DRIVE, tcs=TCS, moduli=MODULI, engines=("ed_bed", "softdem"),
@@ -268,7 +300,9 @@ def limits(points=POINTS, drive=DRIVE, tcs=TCS, moduli=MODULI, engines=("ed_bed"
     out.mkdir(parents=True, exist_ok=True)
     write_table(cases, out / "limits_cases")
     write_table(diffs, out / "limits_differences")
-    write_table(summary(cases) if len(cases) else pd.DataFrame(), out / "limits_summary")
+    summ = summary(cases) if len(cases) else pd.DataFrame()
+    write_table(summ, out / "limits_summary")
+    write_table(dem_against_ed(summ) if len(summ) else pd.DataFrame(), out / "limits_dem_vs_ed")
     raw = [p[[c for c in ("z", "n_density", "n_se", "T", "T_se", "eta", "Ek", "q_z_pec",
                           "q_z_pec_se", "J_z_lab", "q_z_drive") if c in p]].assign(
                engine=c["engine"], restitution=c["restitution"], layers=c["layers"],
