@@ -324,8 +324,9 @@ def limits(points=POINTS, drive=DRIVE, tcs=TCS, moduli=MODULI, engines=("ed_bed"
 
 
 def plot_limits(cases, profiles, path):
-    """Per point: the bed T against the time scale (ED: t_c; DEM: its Hertz time t_H) with
-    2-SE bars, and T(z) of every run."""
+    """Per point: the bed T against the time scale (ED: t_c; DEM: its Hertz time t_H), each
+    run a marker (filled: free of a cluster; open: clustered in half its groups or more) with
+    its 2-SE bar and the seeds' mean joined; below, T(z) of every run of the first seed."""
     from ...figures import save_figure, subplots
     pts = list(dict.fromkeys(zip(cases["restitution"], cases["layers"])))
     if not pts:
@@ -335,23 +336,31 @@ def plot_limits(cases, profiles, path):
     for j, (e, L) in enumerate(pts):
         g = cases[(cases["restitution"] == e) & (cases["layers"] == L)]
         ax = axes[0][j]
-        for eng, mk in (("ed_bed", "o-"), ("softdem", "s--")):
-            h = g[g["engine"] == eng]
-            x = h["tc"] if eng == "ed_bed" else h["t_contact"]
-            ax.errorbar(x, h["T_bed"], yerr=2 * h["T_bed_se"].fillna(0), fmt=mk, ms=4,
-                        label="ED (x: t_c)" if eng == "ed_bed" else "DEM (x: t_H)")
+        for eng, colour in (("ed_bed", "C0"), ("softdem", "C1")):
+            h = g[g["engine"] == eng].assign(x=lambda d: d["tc"] if eng == "ed_bed" else d["t_contact"])
+            if len(h) == 0:
+                continue
+            key = "tc" if eng == "ed_bed" else "youngs_modulus"
+            mean = h.groupby(key).agg(x=("x", "mean"), T=("T_bed", "mean")).sort_values("x")
+            ax.plot(mean["x"], mean["T"], "-", color=colour,
+                    label="ED, x = t_c" if eng == "ed_bed" else "DEM, x = t_H")
+            for _, r in h.iterrows():
+                ax.errorbar(r["x"], r["T_bed"], yerr=2 * np.nan_to_num(r["T_bed_se"]), fmt="o",
+                            ms=4, color=colour,
+                            mfc="none" if r["clustered_groups"] >= 0.5 else colour)
         ax.set_xscale("log")
         ax.set_xlabel("t_c or t_H [s]")
         ax.set_ylabel("bed T [J]")
-        ax.set_title(f"e={e:g}, N_L={L:g}", fontsize=9)
+        ax.set_title(f"e={e:g}, N_L={L:g} (open: clustered)", fontsize=9)
         ax.legend(fontsize=6)
         ax = axes[1][j]
-        for i in g.index:
+        first = g["seed"].min()
+        for i in g.index[g["seed"] == first]:
             p = profiles[i]
             lab = _label(cases.loc[i])
             ax.plot(p["z"] / 0.012, p["T"], lw=1, ls="-" if "ed" in lab else "--", label=lab)
         ax.set_xlabel("z / d")
-        ax.set_ylabel("T [J]")
+        ax.set_ylabel(f"T [J] (seed {first})")
         ax.legend(fontsize=5)
     return save_figure(fig, path)
 
