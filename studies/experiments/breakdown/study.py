@@ -948,6 +948,8 @@ def plot_profiles(cases, path):
                 ax.plot(zk, yk.to_numpy(float), lw=1, label=name)
             top = z[np.nonzero(prof["n_density"].to_numpy(float) > 0.01 * np.nanmax(prof["n_density"]))[0][-1]]
             ax.set_xlim(0, top)
+            # a closure's runaway T in the rarefied top would squash the ED profile
+            ax.set_ylim(0, 1.6 * np.nanmax(y))
             ax.set_xlabel("z / d")
             ax.set_ylabel("n [1/m^3]" if i == 0 else "T [J]")
             ax.set_title(f"e={c['restitution']:g}, N_L={c['layers']:g}", fontsize=9)
