@@ -357,6 +357,8 @@ def plot_limits(cases, profiles, path):
         first = g["seed"].min()
         for i in g.index[g["seed"] == first]:
             p = profiles[i]
+            if "T" not in p:            # a failed run (event storm) has no profile
+                continue
             lab = _label(cases.loc[i])
             ax.plot(p["z"] / 0.012, p["T"], lw=1, ls="-" if "ed" in lab else "--", label=lab)
         ax.set_xlabel("z / d")
