@@ -40,19 +40,20 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..bed import PaperBed
-from ..cli import executor_from, study_parser
-from ..compare import closure_sets
-from ..lab.autocorrelation import integrated_autocorrelation_time, period_means
-from ..lab.cache import CaseCache, code_hash, sweep, versions
-from ..lab.driver import run as drive
-from ..lab.fields import ProfileObserver
-from ..lab.storage import write_json, write_table
-from ..lab.stress import StressObserver
+from ...bed import PaperBed
+from ...cli import executor_from, study_parser
+from ...compare import closure_sets
+from ...lab.autocorrelation import integrated_autocorrelation_time, period_means
+from ...lab.cache import CaseCache, code_hash, sweep, versions
+from ...lab.driver import run as drive
+from ...lab.fields import ProfileObserver
+from ...lab.storage import write_json, write_table
+from ...lab.stress import StressObserver
+from .heatflux import PhaseBookingObserver, heat_flux_columns
 
 __all__ = ["MAP", "QUICK", "DEM_SUBSET", "DRIVES", "TC_LADDER", "layers_to_n", "map_bed",
            "case_config", "measure_case", "case_rows", "crossing", "boundaries", "first_broken",
-           "agreement", "breakdown", "plot_maps", "plot_boundaries", "plot_profiles", "main"]
+           "agreement", "breakdown", "main"]
 
 #: drives: name -> (A [m], f [Hz]); Gamma = A (2 pi f)^2 / g = 10.1, 40.2, 2.00
 DRIVES = {"A1mm_f50": (0.001, 50.0), "A1mm_f100": (0.001, 100.0), "A1mm_f22.3": (0.001, 22.3)}
@@ -73,7 +74,8 @@ MIN_WINDOW = 2.0
 #: the raw profiles written beside the table (``profiles.parquet``), per case
 PROFILE_COLUMNS = ("z", "n_density", "n_density_se", "eta", "T", "T_se", "Tz", "Tz_se", "T_local",
                    "Ek", "Ekz", "gamma", "gamma_se", "P_zz_kin", "P_zz_kin_se", "q_z_kin",
-                   "q_z_kin_se", "P_zz", "q_z")
+                   "q_z_kin_se", "P_zz", "q_z", "q_z_pec", "q_z_pec_se", "J_z_lab", "q_z_drive",
+                "q_z_coll")
 
 
 def layers_to_n(layers, bed=PaperBed()) -> int:
@@ -83,13 +85,26 @@ def layers_to_n(layers, bed=PaperBed()) -> int:
     return max(1, int(round(layers * bed.area / bed.diameter ** 2)))
 
 
-def map_bed(e, layers, drive) -> PaperBed:
-    """The paper's spheres, box and elastic floor; N from the depth, restitution e, smooth."""
+def map_bed(e, layers, drive, youngs_modulus=None) -> PaperBed:
+    """The paper's spheres, box and elastic floor; N from the depth, restitution e, smooth.
+    ``youngs_modulus`` [Pa] (default the paper's 1e8) sets E and G together (G = E as the
+    paper's table prints), the stiffness axis of the soft spheres."""
     if drive not in DRIVES:
         raise ValueError(f"drive: must be one of {sorted(DRIVES)}, got {drive!r}")
     A, f = DRIVES[drive]
+    stiff = {}
+    if youngs_modulus is not None:
+        E = float(youngs_modulus)
+        if not (math.isfinite(E) and E > 0):
+            raise ValueError(f"youngs_modulus: must be a finite number > 0 Pa, got {youngs_modulus}")
+        stiff = {"youngs_modulus": E, "shear_modulus": E}
     return PaperBed(amplitude=A, frequency=f, n=layers_to_n(layers), restitution=float(e),
-                    friction=0.0, floor_restitution=1.0, floor_friction=0.0)
+                    friction=0.0, floor_restitution=1.0, floor_friction=0.0, **stiff)
+
+
+def _config_bed(config) -> PaperBed:
+    return map_bed(config["restitution"], config["layers"], config["drive"],
+                   config.get("youngs_modulus"))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -127,23 +142,47 @@ QUICK_STATISTICS = Statistics(transient=1.0, min_duration=4.0, max_duration=8.0,
                               groups_target=10, groups_min=5, max_groups=20)
 
 
-def case_config(e, layers, drive, engine="ed_bed", stats=Statistics(), seed=0) -> dict:
-    """The JSON-able configuration of one case (the key of the case cache)."""
-    map_bed(e, layers, drive)
-    return {"kind": "breakdown", "restitution": float(e), "layers": float(layers),
-            "drive": drive, "engine": engine, "seed": int(seed),
-            "statistics": dataclasses.asdict(stats)}
+def case_config(e, layers, drive, engine="ed_bed", stats=Statistics(), seed=0, tc=None,
+                youngs_modulus=None) -> dict:
+    """The JSON-able configuration of one case (the key of the case cache). ``tc`` [s] fixes
+    the TC rule's t_c of a hard-sphere engine (no ladder: an event storm fails the case);
+    ``youngs_modulus`` [Pa] stiffens the spheres (``map_bed``), and softdem's time step then
+    follows the Hertz contact time, dt = dt_paper (E / 1e8 Pa)^(-2/5) (``_dem_time_step``)."""
+    map_bed(e, layers, drive, youngs_modulus)
+    c = {"kind": "breakdown", "restitution": float(e), "layers": float(layers),
+         "drive": drive, "engine": engine, "seed": int(seed),
+         "statistics": dataclasses.asdict(stats)}
+    if tc is not None:
+        if not (isinstance(tc, (int, float)) and math.isfinite(tc) and tc > 0):
+            raise ValueError(f"tc: must be a finite number > 0 s, got {tc!r}")
+        c["tc"] = float(tc)
+    if youngs_modulus is not None:
+        c["youngs_modulus"] = float(youngs_modulus)
+    return c
 
 
 def _has_tc_rule(engine) -> bool:
     """Whether the engine's Options carry the TC rule's t_c (the hard-sphere engines)."""
-    from ..lab.protocol import engine as registered
+    from ...lab.protocol import engine as registered
     return "tc" in {f.name for f in dataclasses.fields(registered(engine).module.Options)}
 
 
-def _engine_options(engine, edges, tc):
+def _dem_time_step(bed: PaperBed) -> float:
+    """softdem's step [s] for ``bed``: its default step for the paper's stiffness (E = 1e8 Pa),
+    scaled by the Hertz contact time's E^(-2/5) (Johnson, Contact Mechanics, eq. 11.47), so
+    that every stiffness resolves a contact with the same number of steps."""
+    import softdem
+    paper = dataclasses.replace(bed, youngs_modulus=PaperBed.youngs_modulus,
+                                shear_modulus=PaperBed.shear_modulus)
+    scene = paper.softdem_scene()
+    # softdem.Options.dt's default: 0.2 Rayleigh times, or the contact damping's bound
+    dt = min(0.2 * scene.rayleigh_time(), softdem.contact.damping_time_step(scene))
+    return dt * (bed.youngs_modulus / PaperBed.youngs_modulus) ** -0.4
+
+
+def _engine_options(engine, edges, tc, dt=None):
     """The engine's Options booking dissipation (and stress, when it can) on ``edges``."""
-    from ..lab.protocol import engine as registered
+    from ...lab.protocol import engine as registered
     mod = registered(engine).module
     names = {f.name for f in dataclasses.fields(mod.Options)}
     kw = {"dissipation_edges": tuple(map(float, edges))}
@@ -153,14 +192,22 @@ def _engine_options(engine, edges, tc):
         kw["tc"] = tc
     if "overlap_bound" in names:     # a soft-sphere engine: the sweeps' bound (studies.lab.measurement)
         kw["overlap_bound"] = 0.25
+    if dt is not None and "dt" in names:
+        kw["dt"] = float(dt)
     return mod.Options(**kw)
 
 
-def _measure_once(bed, engine, st: Statistics, tc, seed, wall0):
+def _measure_once(bed, engine, st: Statistics, tc, seed, wall0, dt=None):
     edges = bed.edges(st.bin_width_d * bed.diameter, st.z_max)
     scene, state = bed.gas_state(engine, seed)
-    from ..lab.protocol import engine as registered
-    sim = registered(engine).simulation(scene, state, _engine_options(engine, edges, tc))
+    from ...lab.protocol import engine as registered
+    options = _engine_options(engine, edges, tc, dt)
+    with warnings.catch_warnings():
+        # softdem warns on a step above its Rayleigh bound, which the stiffness axis sets on
+        # purpose (the contact time, not the Rayleigh time, limits a frictionless contact)
+        warnings.filterwarnings("ignore", message=".*dt.*", category=RuntimeWarning)
+        sim = registered(engine).simulation(scene, state, options)
+    books = getattr(options, "stress_edges", None) is not None
     period, nph = bed.period, st.n_phase
     interval = period / nph
     shift = 0.5 / nph - (bed.phase / (2 * np.pi)) % 1.0
@@ -168,7 +215,15 @@ def _measure_once(bed, engine, st: Statistics, tc, seed, wall0):
     bp = max(1, int(round(st.block_seconds * bed.frequency)))
     obs = ProfileObserver(edges, bed.area, n_phase=nph, block_samples=nph * bp, n_blocks=st.groups_min)
     sobs = StressObserver(edges, bed.area, n_phase=nph, block_samples=nph * bp, n_blocks=st.groups_min)
-    sim.advance_to(first)
+    observers = [obs, sobs]
+    if books:
+        observers.append(PhaseBookingObserver(edges, bed.area, n_phase=nph,
+                                              block_samples=nph * bp, n_blocks=st.groups_min))
+    # the transient under the wall cap too (a deep bed of low e can spend hours in it)
+    res = drive(sim, first, sample_interval=period, first_sample=period, observers=[],
+                progress=False, wall_limit=st.wall_cap, description="transient")
+    sim = res.simulation
+    transient_done = res.status == 0
     wall_transient = time.perf_counter() - wall0
     start = sim.ledger.to_dict()
     ledgers, t_now = [], first
@@ -177,7 +232,7 @@ def _measure_once(bed, engine, st: Statistics, tc, seed, wall0):
     while True:
         left = st.wall_cap - (time.perf_counter() - wall0)
         res = drive(sim, first + target * period, sample_interval=interval, first_sample=t_now,
-                    observers=[obs, sobs], progress=False, wall_limit=max(left, 1.0),
+                    observers=observers, progress=False, wall_limit=max(left, 1.0),
                     description=f"{engine} e={bed.restitution} N={bed.n}")
         sim = res.simulation
         ledgers.append(res.ledger)
@@ -192,23 +247,27 @@ def _measure_once(bed, engine, st: Statistics, tc, seed, wall0):
         if target * period >= 0.999 * need:
             break
         target = int(np.ceil(min(st.max_duration, 1.1 * need) * bed.frequency / bp)) * bp
-    return sim, obs, sobs, led, start, first, wall_transient, capped, edges
+    return sim, observers, led, start, first, (wall_transient, transient_done), capped, edges
 
 
 def measure_case(config: dict) -> pd.DataFrame:
     """Run one case (module level: picklable for executors): the profile table (``z``, the
     ``ProfileObserver`` columns, ``Tz``, the ``StressObserver`` columns) with ``attrs`` holding
-    the run summary and the per-group profiles (``groups``: n [m^-3], T, Tz [J], gamma)."""
+    the run summary and the per-group profiles (``groups``: n [m^-3], T, Tz [J], gamma).
+    With ``config['tc']`` only that t_c is run; with ``config['youngs_modulus']`` softdem's
+    step follows the contact time (``_dem_time_step``)."""
     st = Statistics(**config["statistics"])
-    bed = map_bed(config["restitution"], config["layers"], config["drive"])
+    bed = _config_bed(config)
     engine = config["engine"]
-    from ..lab.protocol import engine as registered
+    dt = (_dem_time_step(bed) if "youngs_modulus" in config and engine == "softdem" else None)
+    from ...lab.protocol import engine as registered
     failures = registered(engine).failures
     wall0 = time.perf_counter()
     storms = []
-    for tc in (TC_LADDER if _has_tc_rule(engine) else (None,)):
+    ladder = ((config["tc"],) if "tc" in config else TC_LADDER) if _has_tc_rule(engine) else (None,)
+    for tc in ladder:
         try:
-            out = _measure_once(bed, engine, st, tc, config.get("seed", 0), time.perf_counter())
+            out = _measure_once(bed, engine, st, tc, config.get("seed", 0), time.perf_counter(), dt)
             break
         except failures as exc:
             storms.append(f"tc={tc}: {type(exc).__name__}: {str(exc)[:200]}")
@@ -217,9 +276,11 @@ def measure_case(config: dict) -> pd.DataFrame:
         t.attrs.update({"status": "FAILED", "message": " | ".join(storms), "config": config,
                         "wall": time.perf_counter() - wall0})
         return t
-    sim, obs, sobs, led, start, first, wall_transient, capped, edges = out
-    return _case_table(bed, engine, st, tc, storms, sim, obs, sobs, led, start, first,
+    sim, observers, led, start, first, (wall_transient, transient_done), capped, edges = out
+    prof = _case_table(bed, engine, st, tc, storms, sim, observers, led, start, first,
                        wall_transient, capped, time.perf_counter() - wall0)
+    prof.attrs["transient_done"] = bool(transient_done)
+    return prof
 
 
 def _tz_and_groups(obs, groups, area, dz):
@@ -243,8 +304,9 @@ def _tz_and_groups(obs, groups, area, dz):
     return whole, per
 
 
-def _case_table(bed, engine, st, tc, storms, sim, obs, sobs, led, start, first, wall_transient,
+def _case_table(bed, engine, st, tc, storms, sim, observers, led, start, first, wall_transient,
                 capped, wall):
+    obs, sobs = observers[:2]
     nph = st.n_phase
     ke = period_means(led["kinetic_translational"].to_numpy(), nph)
     tau, window = integrated_autocorrelation_time(ke, bed.period) if ke.size >= 4 else (np.nan, np.nan)
@@ -269,6 +331,9 @@ def _case_table(bed, engine, st, tc, storms, sim, obs, sobs, led, start, first, 
     for c in stress.columns:
         if c != "z":
             prof[c] = stress[c].to_numpy()[:nz]
+    if len(observers) > 2:
+        for c, v in heat_flux_columns(sobs, observers[2], groups=ng).items():
+            prof[c] = v[:nz]
     end = sim.ledger.to_dict()
     coll = end.get("collisions", 0) - start.get("collisions", 0)
     tce = end.get("tc_elastic", 0) - start.get("tc_elastic", 0)
@@ -276,6 +341,7 @@ def _case_table(bed, engine, st, tc, storms, sim, obs, sobs, led, start, first, 
     summary = {
         "engine": engine, "restitution": bed.restitution, "N": bed.n, "A": bed.amplitude,
         "f": bed.frequency, "Gamma": bed.Gamma, "tc": tc, "tc_failed": storms,
+        "youngs_modulus": bed.youngs_modulus, "dt": float(getattr(sim, "dt", np.nan) or np.nan),
         "status": "CAPPED" if capped else "FINISHED", "capped": bool(capped),
         "transient": float(first), "duration": duration, "tau_KE": float(tau),
         "tau_window": float(window), "n_groups": ng, "group_seconds": duration / ng,
@@ -347,13 +413,24 @@ def _local(closure, bed, n, T):
     return P, kappa, mu, gamma
 
 
+def _window(w):
+    """Centred running-mean weights spanning ``w`` bins: w taps for odd w, and for even w
+    w + 1 taps with half weights at the ends (an even-length 'same' convolution would shift
+    the mean by half a bin)."""
+    if w % 2:
+        return np.ones(w) / w
+    k = np.ones(w + 1)
+    k[0] = k[-1] = 0.5
+    return k / w
+
+
 def _smooth(a, w):
-    """Running mean over ``w`` bins of the finite values (normalised convolution)."""
+    """Centred running mean over ``w`` bins of the finite values (normalised convolution)."""
     a = np.asarray(a, float)
     ok = np.isfinite(a)
     if w <= 1:
         return a
-    k = np.ones(w)
+    k = _window(w)
     with np.errstate(invalid="ignore", divide="ignore"):
         s = np.convolve(np.where(ok, a, 0.0), k, mode="same") / np.convolve(ok * 1.0, k, mode="same")
     return np.where(ok, s, np.nan)
@@ -370,7 +447,7 @@ def _constitutive(prof, bed, mask, closure, detail=False):
     dz = np.gradient(z)
     w = max(1, int(round(bed.diameter / np.median(dz))))
     n_raw = prof["n_density"].to_numpy(float)
-    n = np.convolve(np.nan_to_num(n_raw), np.ones(w) / w, mode="same")
+    n = np.convolve(np.nan_to_num(n_raw), _window(w), mode="same")
     T = _smooth(np.where(n_raw > 0, prof["T"].to_numpy(float), np.nan), w)
     occ = np.nonzero(n_raw > 0)[0]
     interior = np.zeros(z.size, bool)
@@ -388,11 +465,33 @@ def _constitutive(prof, bed, mask, closure, detail=False):
     if prof.attrs.get("collisional") == "booked":
         out["err_eos_booked"] = _rel_l2(np.where(good, P, np.nan),
                                         np.where(good, _smooth(prof["P_zz"], w), np.nan))
-    # energy balance: the flux through a height is the dissipation above it (steady state)
+    # energy balance: the flux through a height is the dissipation above it (steady state),
+    # above the floor's reach only (the floor's impulses act at centre heights up to A + R: the
+    # energy they inject lies partly above a lower height), one running mean (d / 2) higher
     g = np.nan_to_num(prof["gamma"].to_numpy(float))
     q_bal = np.cumsum((g * dz)[::-1])[::-1] - 0.5 * g * dz
     q_law = -kappa * np.gradient(T, z) - mu * np.gradient(n, z)
-    out["err_q"] = _rel_l2(np.where(good, q_law, np.nan), np.where(good, q_bal, np.nan))
+    flux_ok = good & (z > bed.amplitude + bed.radius + 0.5 * bed.diameter)
+    out["err_q"] = _rel_l2(np.where(flux_ok, q_law, np.nan), np.where(flux_ok, q_bal, np.nan))
+    if "q_z_pec" in prof and np.isfinite(prof["q_z_pec"].to_numpy(float)).any():
+        # the measured heat flux, the drive-locked transport removed (``heatflux``)
+        q_meas = _smooth(prof["q_z_pec"], w)
+        out["err_q_meas"] = _rel_l2(np.where(flux_ok, q_law, np.nan),
+                                    np.where(flux_ok, q_meas, np.nan))
+        # the law's form apart from its coefficients' size: the best factor s on q_law
+        # (least squares) and the error left after it
+        ok = flux_ok & np.isfinite(q_law) & np.isfinite(q_meas)
+        if ok.sum() >= 2 and np.dot(q_law[ok], q_law[ok]) > 0:
+            sc = float(np.dot(q_law[ok], q_meas[ok]) / np.dot(q_law[ok], q_law[ok]))
+            out["q_scale"] = sc
+            out["err_q_shape"] = _rel_l2(sc * q_law[ok], q_meas[ok])
+        J = _smooth(prof["J_z_lab"], w)
+        # the booking against the energy balance (closure-free: equal in a steady state)
+        out["J_balance"] = _rel_l2(np.where(flux_ok, J, np.nan),
+                                   np.where(flux_ok, _smooth(q_bal, w), np.nan))
+        drv = _smooth(prof["q_z_drive"], w)
+        out["drive_share"] = _rel_l2(np.where(flux_ok, J - drv, np.nan),
+                                     np.where(flux_ok, J, np.nan))
     gs = _smooth(g, w)
     out["err_gamma"] = _rel_l2(np.where(good, gamma, np.nan), np.where(good, gs, np.nan))
     if detail:
@@ -443,14 +542,14 @@ def _case_scalars(prof, bed):
     # beyond random close packing (0.64) no closure set applies: the share of the spheres in
     # bins whose one-diameter running mean of eta exceeds 0.6 (a crystal or a plug)
     w = max(1, int(round(d / np.median(np.diff(z))))) if z.size > 1 else 1
-    eta_d = np.convolve(np.nan_to_num(eta), np.ones(w) / w, mode="same")
+    eta_d = np.convolve(np.nan_to_num(eta), _window(w), mode="same")
     row["dense_fraction"] = float(cnt[eta_d > 0.6].sum() / max(cnt.sum(), 1e-300))
     return row
 
 
 def case_rows(config: dict, prof: pd.DataFrame, n_boot=200, seed=0) -> list:
     """One row per closure set for a measured case (the module docstring's columns)."""
-    bed = map_bed(config["restitution"], config["layers"], config["drive"])
+    bed = _config_bed(config)
     at = dict(prof.attrs)
     groups = at.pop("groups", {})
     # pandas deep-copies attrs at every column access: keep the group profiles out of them
@@ -464,7 +563,9 @@ def case_rows(config: dict, prof: pd.DataFrame, n_boot=200, seed=0) -> list:
                 "tau_KE", "n_groups", "groups_over_tau", "statistics_ok", "capped", "wall",
                 "floor_power", "dissipation", "ledger_residual_rel", "collisional")}}
     base["tc_failed"] = "; ".join(at.get("tc_failed", []) or [])
-    base["usable"] = bool(at.get("duration", 0) >= MIN_WINDOW and at.get("n_groups", 0) >= 2)
+    base["transient_done"] = bool(at.get("transient_done", True))
+    base["usable"] = bool(at.get("duration", 0) >= MIN_WINDOW and at.get("n_groups", 0) >= 2
+                          and base["transient_done"])
     if len(prof) == 0 or "T" not in prof:
         return [{**base, "closure": None, "message": at.get("message", "")}]
     base.update(_case_scalars(prof, bed))
@@ -553,7 +654,8 @@ def boundaries(table, levels=(0.1, 0.2)) -> pd.DataFrame:
     (``crossing``), over the usable cases only (``usable``: at least ``MIN_WINDOW`` of
     statistics in two or more groups)."""
     rows = []
-    cols = [c for c in ("err_T", "err_n", "err_eos", "err_q", "err_gamma") if c in table]
+    cols = [c for c in ("err_T", "err_n", "err_eos", "err_q", "err_q_meas", "err_gamma")
+            if c in table]
     t = table[table["closure"].notna()]
     if "usable" in t:
         t = t[t["usable"].astype(bool)]
@@ -571,11 +673,17 @@ def boundaries(table, levels=(0.1, 0.2)) -> pd.DataFrame:
 
 
 def first_broken(bounds, level=0.1) -> pd.DataFrame:
-    """Per drive, closure set and e: which local relation (equation of state, heat flux,
-    cooling) crosses ``level`` at the shallowest depth on the deep side, from ``boundaries``;
+    """Per drive, closure set and e: which local relation (equation of state, heat flux (the
+    measured ``err_q_meas`` where booked, else the balance's ``err_q``), cooling) crosses ``level`` at the shallowest depth on the deep side, from ``boundaries``;
     'never' (nowhere within ``level``) counts as depth 0, 'beyond' as infinitely deep."""
     b = bounds[(bounds["level"] == level) & (bounds["side"] == "deep")
-               & bounds["error"].isin(["err_eos", "err_q", "err_gamma"])]
+               & bounds["error"].isin(["err_eos", "err_q", "err_q_meas", "err_gamma"])]
+    # the measured heat flux replaces the balance's (which carries the drive-locked transport)
+    # where the engine booked it
+    measured = b["error"].eq("err_q_meas") & b["kind"].ne("no data")
+    b = b[~b["error"].eq("err_q_meas") | measured]
+    if measured.any():
+        b = b[b["error"] != "err_q"]
     rows = []
     for (drive, closure, e), g in b.groupby(["drive", "closure", "restitution"]):
         depth = np.select([g["kind"] == "beyond", g["kind"] == "never"], [np.inf, 0.0],
@@ -676,7 +784,8 @@ def breakdown(axes=MAP, engines=("ed_bed",), stats=Statistics(), out="studies_ou
     write_table(bounds, out / "boundaries")
     write_table(agree, out / "agreement")
     if len(bounds):
-        write_table(first_broken(bounds), out / "first_broken")
+        write_table(pd.concat([first_broken(bounds, lev) for lev in (0.1, 0.2)],
+                              ignore_index=True), out / "first_broken")
     raw = []
     for c, prof in zip(configs, tables):
         if len(prof):
@@ -689,6 +798,7 @@ def breakdown(axes=MAP, engines=("ed_bed",), stats=Statistics(), out="studies_ou
     if raw:
         write_table(pd.concat(raw, ignore_index=True), out / "profiles")
     write_json(out / "config.json", meta)
+    from .figures import plot_boundaries, plot_maps, plot_profiles
     figures = [(plot_boundaries, bounds, "boundaries.png", {})]
     shown = [(c, p) for c, p in zip(configs, tables) if len(p) and c["engine"] == "ed_bed"
              and c["drive"] == axes["drives"][0] and c["layers"] in (1.0, 4.0, 16.0)
@@ -711,7 +821,7 @@ def _canon(config) -> str:
 def _measured(folder) -> dict:
     """{canonical configuration: table} of every finished breakdown case in a cache folder."""
     import json
-    from ..lab.storage import read_table
+    from ...lab.storage import read_table
     out = {}
     for meta in Path(folder).glob("*.json"):
         try:
@@ -722,128 +832,6 @@ def _measured(folder) -> dict:
                 meta.with_suffix(".parquet").exists():
             out[_canon(cfg)] = read_table(meta.with_suffix(""))
     return out
-
-
-# ----------------------------------------------------------------------------- figures
-def _panel(ax, t, col, title, vmax=1.0, contours=True):
-    es = sorted(set(t["restitution"]))
-    Ls = sorted(set(t["layers"]))
-    grid = np.full((len(es), len(Ls)), np.nan)
-    for _, r in t.iterrows():
-        grid[es.index(r["restitution"]), Ls.index(r["layers"])] = r[col]
-    im = ax.imshow(grid, origin="lower", aspect="auto", cmap="viridis", vmin=0, vmax=vmax,
-                   extent=(-0.5, len(Ls) - 0.5, -0.5, len(es) - 0.5))
-    if contours and np.isfinite(grid).sum() >= 4 and len(es) >= 2 and len(Ls) >= 2:
-        try:
-            cs = ax.contour(np.arange(len(Ls)), np.arange(len(es)), grid, levels=[0.1, 0.2],
-                            colors=["w", "r"], linewidths=1.5)
-            ax.clabel(cs, fmt={0.1: "10%", 0.2: "20%"}, fontsize=7)
-        except (ValueError, TypeError):
-            pass
-    if PAPER_POINT[0] in es and PAPER_POINT[1] in Ls:
-        ax.plot(Ls.index(PAPER_POINT[1]), es.index(PAPER_POINT[0]), "r*", ms=12,
-                label="paper's bed")
-    ax.set_xticks(range(len(Ls)), [f"{L:g}" for L in Ls])
-    ax.set_yticks(range(len(es)), [f"{e:g}" for e in es])
-    ax.set_xlabel("depth N_L")
-    ax.set_ylabel("restitution e")
-    ax.set_title(title, fontsize=8)
-    return im
-
-
-def plot_maps(table, path, drive=None):
-    """Maps over (e, N_L) at one drive (default the first): a row per closure set with err_T,
-    err_n, err_eos, err_q, err_gamma (colour clipped at 1; 10% white and 20% red contours),
-    and a row of the case's own figures (T/Ek, T_local/Ek, Kn at mid-bed, nu t_contact,
-    TC-elastic fraction); the paper's bed starred."""
-    from ..figures import save_figure, subplots
-    t = table[(table["engine"] == "ed_bed") & table["closure"].notna()]
-    if len(t) == 0:
-        raise ValueError("no ED rows to map")
-    drive = drive or list(dict.fromkeys(t["drive"]))[0]
-    t = t[t["drive"] == drive]
-    closures = list(dict.fromkeys(t["closure"]))
-    errs = [q for q in ("err_T", "err_n", "err_eos", "err_q", "err_gamma") if q in t]
-    own = [("T/Ek", 1.0), ("T_local/Ek", 1.0), ("Kn_mid", 1.0), ("nu_tcontact", 1.0),
-           ("tc_fraction", 0.05)]
-    ncol = max(len(errs), len(own))
-    fig, axes = subplots(len(closures) + 1, ncol, figsize=(2.9 * ncol, 2.5 * (len(closures) + 1)),
-                         squeeze=False, constrained_layout=True)
-    im = None
-    for i, c in enumerate(closures):
-        for j, q in enumerate(errs):
-            im = _panel(axes[i][j], t[t["closure"] == c], q, f"{c}: {q}")
-    one = t.drop_duplicates(["restitution", "layers"])
-    for j, (q, vmax) in enumerate(own):
-        if q in one:
-            _panel(axes[-1][j], one, q, f"{q} (0..{vmax:g})", vmax=vmax, contours=False)
-    if im is not None:
-        fig.colorbar(im, ax=axes[:-1], label="relative L2 error (clipped at 1)")
-    fig.suptitle(f"{drive}: kinetic theory against event-driven hard spheres")
-    return save_figure(fig, path)
-
-
-def plot_boundaries(bounds, path):
-    """Deep-side N_L*(e) with error bars, per drive and closure set, for err_T and err_n at 10%
-    (solid) and 20% (dashed); open markers where the error stays below the level to the
-    deepest bed measured (a lower bound)."""
-    from ..figures import save_figure, subplots
-    b = bounds[bounds["error"].isin(["err_T", "err_n"]) & (bounds["side"] == "deep")]
-    if len(b) == 0:
-        raise ValueError("no boundaries to draw")
-    drives = list(dict.fromkeys(b["drive"]))
-    fig, axes = subplots(1, len(drives), figsize=(5 * len(drives), 4), squeeze=False,
-                         constrained_layout=True)
-    for ax, d in zip(axes[0], drives):
-        for (c, q, lev), g in b[b["drive"] == d].groupby(["closure", "error", "level"]):
-            g = g.sort_values("restitution")
-            crossed = g["kind"] == "crossed"
-            line = ax.errorbar(g["restitution"][crossed], g["layers_star"][crossed],
-                               yerr=g["layers_star_se"][crossed].fillna(0), marker="o", ms=3,
-                               ls="-" if lev == 0.1 else "--", label=f"{c} {q} {lev:.0%}")
-            beyond = g["kind"] == "beyond"
-            ax.plot(g["restitution"][beyond], g["layers_star"][beyond], "^", mfc="none",
-                    color=line[0].get_color(), ms=5)
-        ax.plot(*PAPER_POINT, "r*", ms=12, label="paper's bed")
-        ax.set_yscale("log")
-        ax.set_xlabel("restitution e")
-        ax.set_ylabel("N_L* (error crosses the level)")
-        ax.set_title(d, fontsize=9)
-        ax.legend(fontsize=5, ncol=2)
-    return save_figure(fig, path)
-
-
-def plot_profiles(cases, path):
-    """ED profiles n(z), T(z) (bands: 2 SE) against every closure set's, one column per case;
-    ``cases``: list of (config, profile table)."""
-    from ..figures import save_figure, subplots
-    if not cases:
-        raise ValueError("no profiles to draw")
-    fig, axes = subplots(2, len(cases), figsize=(3.4 * len(cases), 6), squeeze=False,
-                         constrained_layout=True)
-    for j, (c, prof) in enumerate(cases):
-        bed = map_bed(c["restitution"], c["layers"], c["drive"])
-        z = prof["z"].to_numpy(float) / bed.diameter
-        for i, (q, se) in enumerate((("n_density", None), ("T", "T_se"))):
-            ax = axes[i][j]
-            y = prof[q].to_numpy(float)
-            ax.plot(z, y, "k-", lw=1.5, label="ED")
-            if se:
-                e2 = 2 * prof[se].to_numpy(float)
-                ax.fill_between(z, y - e2, y + e2, color="0.7")
-            for name, kin in _kinetic_tables(bed).items():
-                if len(kin) < 2 or "T" not in kin:
-                    continue
-                zk = (kin["z"].to_numpy(float) + bed.radius) / bed.diameter
-                yk = (kin["T"] if q == "T" else 6 * kin["eta"] / (np.pi * bed.diameter ** 3))
-                ax.plot(zk, yk.to_numpy(float), lw=1, label=name)
-            top = z[np.nonzero(prof["n_density"].to_numpy(float) > 0.01 * np.nanmax(prof["n_density"]))[0][-1]]
-            ax.set_xlim(0, top)
-            ax.set_xlabel("z / d")
-            ax.set_ylabel("n [1/m^3]" if i == 0 else "T [J]")
-            ax.set_title(f"e={c['restitution']:g}, N_L={c['layers']:g}", fontsize=9)
-        axes[0][j].legend(fontsize=6)
-    return save_figure(fig, path)
 
 
 def main(argv=None) -> int:
