@@ -161,10 +161,16 @@ def case_config(e, layers, drive, engine="ed_bed", stats=Statistics(), seed=0, t
     return c
 
 
+def _has_option(engine, name) -> bool:
+    """Whether the engine's Options carry the field ``name`` (``tc``: the TC rule of the
+    hard-sphere engines; ``dt``: a time step, the soft-sphere engines)."""
+    from ...lab.protocol import engine as registered
+    return name in {f.name for f in dataclasses.fields(registered(engine).module.Options)}
+
+
 def _has_tc_rule(engine) -> bool:
     """Whether the engine's Options carry the TC rule's t_c (the hard-sphere engines)."""
-    from ...lab.protocol import engine as registered
-    return "tc" in {f.name for f in dataclasses.fields(registered(engine).module.Options)}
+    return _has_option(engine, "tc")
 
 
 def _dem_time_step(bed: PaperBed) -> float:
@@ -259,7 +265,8 @@ def measure_case(config: dict) -> pd.DataFrame:
     st = Statistics(**config["statistics"])
     bed = _config_bed(config)
     engine = config["engine"]
-    dt = (_dem_time_step(bed) if "youngs_modulus" in config and engine == "softdem" else None)
+    dt = (_dem_time_step(bed) if "youngs_modulus" in config and _has_option(engine, "dt")
+          else None)
     from ...lab.protocol import engine as registered
     failures = registered(engine).failures
     wall0 = time.perf_counter()
