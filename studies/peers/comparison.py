@@ -11,7 +11,8 @@ least ``DENSE_ETA``, largest |z|). The model differences that remain and what th
 measured: ``docs/peers.md``.
 
 ``python -m studies peer liggghts [--amplitude 0.001 --frequency 100 --transient 0.5
---duration 1.0 --out DIR]``
+--duration 1.0 --out DIR]``: one drive, one packing. ``python -m studies peer liggghts --grid
+...``: drives x packings x rule sets with pooled errors (``studies.peers.ensemble``).
 """
 from __future__ import annotations
 
@@ -99,12 +100,14 @@ def profile_from_samples(samples, edges, area, n_phase=8, block_samples=50, n_bl
 
 def run_softdem_profile(amplitude, frequency, steps, edges, *, dt=1e-5, n_phase=8,
                         block_samples=50, n_blocks=10, threads=1, progress=True,
-                        floor_restitution=1.0, initial=None, contact_rules="softdem"):
+                        floor_restitution=1.0, initial=None, contact_rules="softdem",
+                        observers=()):
     """softdem on the deck's scene (``softdem_equivalent``, ``SOFTDEM_LIGGGHTS_OPTIONS``) at
     t = 0, sampled at ``steps * dt`` (the dump's time steps). ``initial``: (x, v, w) arrays of
     the bed to start from, without contact history (e.g. ``liggghts_settled_state``); None:
     the shipped settled bed ``softdem.PAPER_BED_SETTLED`` with its history. ``contact_rules``:
-    softdem's rules (default) or LIGGGHTS 3.8's (``softdem.ContactRules``, one flag per rule)."""
+    softdem's rules (default) or LIGGGHTS 3.8's (``softdem.ContactRules``, one flag per rule).
+    ``observers``: further observers fed the same samples."""
     import softdem
     scene = softdem_equivalent(amplitude, frequency, floor_restitution)
     if initial is None:
@@ -124,7 +127,7 @@ def run_softdem_profile(amplitude, frequency, steps, edges, *, dt=1e-5, n_phase=
     com = CentreOfMass(block_samples)
     w0 = time.perf_counter()
     res = run(sim, (int(steps[-1]) + 1) * dt, sample_interval=k * dt,
-              first_sample=int(steps[0]) * dt, observers=[obs, com], progress=progress,
+              first_sample=int(steps[0]) * dt, observers=[obs, com, *observers], progress=progress,
               description=f"softdem A={amplitude:g} f={frequency:g}")
     if res.samples != steps.size:
         raise RuntimeError(f"softdem: {res.samples} samples taken, {steps.size} planned ({res.message})")
@@ -266,6 +269,14 @@ def _jsonable(d):
 
 
 def main(argv=None) -> int:
+    import sys
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if "--grid" in argv:          # drives x packings x rule sets (studies.peers.ensemble)
+        from .ensemble import main as grid_main
+        rest = [a for a in argv if a != "--grid"]
+        if not rest or rest[0] != "liggghts":
+            raise SystemExit("usage: python -m studies peer liggghts --grid [options]")
+        return grid_main(rest[1:])
     p = argparse.ArgumentParser(prog="python -m studies peer", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("code", choices=["liggghts"], help="the peer code")

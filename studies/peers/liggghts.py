@@ -1,9 +1,10 @@
 """LIGGGHTS 3.8 running the paper bed's deck (``studies/data/liggghts``).
 
-``run_liggghts`` copies the deck into a work folder, settles the bed (``in.settle``) and
-vibrates it (``in.vibrate``: a transient, then a recording window with a per-particle dump
-every ``dump_every`` steps). It works in a temporary folder renamed to
-``liggghts-<sha256 of the configuration>`` only when both runs finished and ``run.json`` is
+``settle_liggghts`` pours and settles the bed (``in.settle``, its ``insert/pack`` seed
+chosen: one packing per seed) in ``settled-<key>``; ``run_liggghts`` vibrates a settled bed
+(``in.vibrate``: a transient, then a recording window with a per-particle dump every
+``dump_every`` steps) in ``liggghts-<key>``. Each works in a temporary folder renamed to its
+``<key>`` (SHA-256 of the configuration) only when the run finished and ``run.json`` is
 written, so a half-finished run is never read and a finished one is reused. Without the binary
 it raises ``LiggghtsMissing`` naming the package (``apt-get install -y liggghts``).
 ``LiggghtsWindow`` times windows of the settled bed for the benches.
@@ -27,10 +28,11 @@ import numpy as np
 from ..lab.storage import write_json
 from .dump import DECK_DENSITY, DECK_RADIUS, read_dump
 
-__all__ = ["PEER_DECK", "DECK_RADIUS", "DECK_DENSITY", "LiggghtsMissing", "LiggghtsRun",
-           "LiggghtsWindow", "liggghts_executable", "copy_deck", "settle_command",
-           "vibrate_command", "run_logged", "recording_steps", "run_liggghts",
-           "liggghts_settled_state"]
+__all__ = ["PEER_DECK", "DECK_RADIUS", "DECK_DENSITY", "DECK_SEED", "PACKING_SEEDS",
+           "LiggghtsMissing", "LiggghtsRun", "LiggghtsSettled", "LiggghtsWindow",
+           "liggghts_executable", "copy_deck", "deck_config", "set_insertion_seed",
+           "settle_command", "vibrate_command", "run_logged", "recording_steps",
+           "settle_liggghts", "run_liggghts", "liggghts_settled_state"]
 
 #: the LIGGGHTS deck of the paper bed (README.md there), shipped so that a checkout anywhere
 #: finds it
@@ -130,8 +132,9 @@ class LiggghtsRun:
                          frequency=c["frequency"], steps=self.steps)
 
 
-def liggghts_settled_state(lig: "LiggghtsRun"):
-    """The settled bed of a finished run (``settled.restart``) as (x, v, w) arrays in id order.
+def liggghts_settled_state(lig):
+    """The settled bed of a finished run or settling (``LiggghtsRun``, ``LiggghtsSettled``:
+    its ``settled.restart``) as (x, v, w) arrays in id order.
 
     Runs ``in.vibrate`` for one step with A = 0 from the restart, dumping every step, in the
     run's folder (``settled.dump``, written under a temporary name and renamed), and parses
@@ -144,9 +147,10 @@ def liggghts_settled_state(lig: "LiggghtsRun"):
         tmp = f".settled-{uuid.uuid4().hex[:8]}.dump"
         c = lig.config
         try:
-            run_logged(vibrate_command(exe, c["dt"], 0.0, c["frequency"], "settled.restart", 0.0,
-                                       c["dt"], dump_every=1, dump_file=tmp,
-                                       floor_restitution=c["floor_restitution"]),
+            run_logged(vibrate_command(exe, c["dt"], 0.0, c.get("frequency", 100.0),
+                                       "settled.restart", 0.0, c["dt"], dump_every=1,
+                                       dump_file=tmp,
+                                       floor_restitution=c.get("floor_restitution", 1.0)),
                        lig.folder, "settled.out")
             os.replace(lig.folder / tmp, dump)
         finally:
@@ -173,13 +177,115 @@ def _last_thermo(log, column):
     return val
 
 
+def deck_config(deck=None) -> dict:
+    """SHA-256 prefixes of the deck's input files (part of every run's cache key)."""
+    deck = Path(PEER_DECK if deck is None else deck).resolve()
+    return {p.name: hashlib.sha256(p.read_bytes()).hexdigest()[:16]
+            for p in sorted(deck.glob("*")) if p.suffix in (".in", ".stl") or p.name.startswith("in.")}
+
+
+def _key(config) -> str:
+    return hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def set_insertion_seed(folder, seed) -> None:
+    """Rewrite ``in.settle`` in a copied deck so that ``fix insert/pack`` draws the pour with
+    ``seed`` (a prime > 10000, as LIGGGHTS's random generators ask): another packing of the
+    same 1440 spheres. ValueError when the deck has no ``insert/pack seed`` to replace."""
+    path = Path(folder) / "in.settle"
+    text = path.read_text()
+    new, n = _SEED.subn(lambda m: f"{m.group(1)}{int(seed)}", text)
+    if n != 1:
+        raise ValueError(f"{path}: expected one 'insert/pack seed <n>', found {n}")
+    path.write_text(new)
+
+
+_SEED = re.compile(r"(insert/pack\s+seed\s+)(\d+)")
+
+
+def _check_seed(seed):
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or not seed > 10000 \
+            or not _is_prime(int(seed)):
+        raise ValueError(f"seed: LIGGGHTS's insertion seed must be a prime > 10000, got {seed!r}")
+
+
+def _is_prime(n) -> bool:
+    if n < 2 or n % 2 == 0:
+        return n == 2
+    k = 3
+    while k * k <= n:
+        if n % k == 0:
+            return False
+        k += 2
+    return True
+
+
+#: the deck's own insertion seed (``in.settle``); ``PACKING_SEEDS`` are further primes for
+#: other packings (the 3, 4, 5, 6 and 7 millionth primes)
+DECK_SEED = 49979687
+PACKING_SEEDS = (49979687, 67867967, 86028121, 104395301, 122949823)
+
+
+@dataclasses.dataclass(frozen=True)
+class LiggghtsSettled:
+    """A settled bed of the deck: ``settled.restart`` in ``folder``, poured with ``seed``."""
+    folder: Path
+    config: dict
+    info: dict
+
+    @property
+    def restart(self) -> Path:
+        return self.folder / "settled.restart"
+
+    def state(self):
+        """The settled bed as (x, v, w) arrays in id order (``liggghts_settled_state``)."""
+        return liggghts_settled_state(self)
+
+
+def settle_liggghts(seed=DECK_SEED, *, dt=1e-5, tsettle=1.5, work="studies_out/peers",
+                    reuse=True, deck=None) -> LiggghtsSettled:
+    """Pour and settle the deck's bed (``in.settle``) with insertion seed ``seed`` for
+    ``tsettle`` [s] at ``dt`` [s]; cached in ``work/settled-<key>`` (written under a temporary
+    name, renamed when complete; reused when ``reuse``)."""
+    for name, val in (("dt", dt), ("tsettle", tsettle)):
+        if not val > 0:
+            raise ValueError(f"{name}: must be > 0, got {val}")
+    _check_seed(seed)
+    exe = liggghts_executable()
+    config = {"code": "liggghts-settle", "seed": int(seed), "dt": float(dt),
+              "tsettle": float(tsettle), "deck": deck_config(deck)}
+    work = Path(work)
+    final = work / f"settled-{_key(config)}"
+    if reuse and (final / "run.json").is_file():
+        info = json.loads((final / "run.json").read_text())
+        return LiggghtsSettled(final, info["config"], info["info"])
+    work.mkdir(parents=True, exist_ok=True)
+    tmp = work / f".tmp-settled-{_key(config)}-{uuid.uuid4().hex[:8]}"
+    try:
+        copy_deck(tmp, deck)
+        set_insertion_seed(tmp, seed)
+        w0 = time.perf_counter()
+        log = run_logged(settle_command(exe, dt, "settled.restart", tsettle), tmp, "settle.out")
+        info = {"wall_settle": time.perf_counter() - w0, "settled_ke": _last_thermo(log, "KinEng"),
+                "settled_zcm": _last_thermo(log, "zcm"), "atoms": _last_thermo(log, "Atoms"),
+                "liggghts": exe}
+        write_json(tmp / "run.json", {"config": config, "info": info})
+        if final.exists():
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return LiggghtsSettled(final, config, info)
+
+
 def run_liggghts(amplitude=0.001, frequency=100.0, *, dt=1e-5, transient=0.5, duration=1.0,
                  dump_every=97, tsettle=1.5, floor_restitution=1.0, work="studies_out/peers",
-                 reuse=True, deck=None) -> LiggghtsRun:
-    """Settle and vibrate the deck's bed at A [m], f [Hz]; dumps every ``dump_every`` steps.
+                 reuse=True, deck=None, seed=DECK_SEED) -> LiggghtsRun:
+    """Vibrate the deck's bed settled with insertion ``seed`` (``settle_liggghts``, ``tsettle``
+    [s]) at A [m], f [Hz]; dumps every ``dump_every`` steps.
 
-    ``transient`` [s] runs without dumps, ``duration`` [s] is the recording window; the
-    settled bed comes from ``in.settle`` run for ``tsettle`` [s] at the same ``dt`` [s]. The
+    ``transient`` [s] runs without dumps, ``duration`` [s] is the recording window. The
     result lives in ``work/liggghts-<key>`` (key: SHA-256 of the configuration), written
     under a temporary name and renamed when complete; with ``reuse`` a complete folder of the
     same configuration is returned without running. Raises ``LiggghtsMissing`` without the
@@ -192,29 +298,27 @@ def run_liggghts(amplitude=0.001, frequency=100.0, *, dt=1e-5, transient=0.5, du
         raise ValueError(f"transient: must be >= 0 s, got {transient}")
     if int(dump_every) < 1:
         raise ValueError(f"dump_every: must be >= 1 step, got {dump_every}")
+    _check_seed(seed)
+    if len(recording_steps(dt, transient, duration, dump_every)) < 2:
+        raise ValueError(f"duration: {duration} s holds fewer than two dumps every {dump_every} steps")
     exe = liggghts_executable()
-    deck = Path(PEER_DECK if deck is None else deck).resolve()
     config = {"code": "liggghts", "amplitude": float(amplitude), "frequency": float(frequency),
               "dt": float(dt), "transient": float(transient), "duration": float(duration),
               "dump_every": int(dump_every), "tsettle": float(tsettle),
-              "floor_restitution": float(floor_restitution),
-              "deck": {p.name: hashlib.sha256(p.read_bytes()).hexdigest()[:16]
-                       for p in sorted(deck.glob("*")) if p.suffix in (".in", ".stl")
-                       or p.name.startswith("in.")}}
-    key = hashlib.sha256(json.dumps(config, sort_keys=True).encode()).hexdigest()[:16]
+              "floor_restitution": float(floor_restitution), "seed": int(seed),
+              "deck": deck_config(deck)}
+    key = _key(config)
     work = Path(work)
     final = work / f"liggghts-{key}"
     if reuse and (final / "run.json").is_file():
         info = json.loads((final / "run.json").read_text())
         return LiggghtsRun(final, info["config"], info["info"])
-    if len(recording_steps(dt, transient, duration, dump_every)) < 2:
-        raise ValueError(f"duration: {duration} s holds fewer than two dumps every {dump_every} steps")
-    work.mkdir(parents=True, exist_ok=True)
+    settled = settle_liggghts(seed, dt=dt, tsettle=tsettle, work=work, reuse=reuse, deck=deck)
     tmp = work / f".tmp-liggghts-{key}-{uuid.uuid4().hex[:8]}"
     try:
         copy_deck(tmp, deck)
-        w0 = time.perf_counter()
-        slog = run_logged(settle_command(exe, dt, "settled.restart", tsettle), tmp, "settle.out")
+        shutil.copyfile(settled.restart, tmp / "settled.restart")
+        shutil.copyfile(settled.folder / "settle.out", tmp / "settle.out")
         w1 = time.perf_counter()
         vlog = run_logged(vibrate_command(exe, dt, amplitude, frequency, "settled.restart",
                                           transient, duration, dump_every=dump_every,
@@ -223,11 +327,10 @@ def run_liggghts(amplitude=0.001, frequency=100.0, *, dt=1e-5, transient=0.5, du
         w2 = time.perf_counter()
         if not (tmp / "bed.dump").is_file():
             raise RuntimeError(f"LIGGGHTS finished without writing {tmp / 'bed.dump'}")
-        info = {"wall_settle": w1 - w0, "wall_vibrate": w2 - w1,
-                "settled_ke": _last_thermo(slog, "KinEng"),
-                "settled_zcm": _last_thermo(slog, "zcm"),
-                "atoms_end": _last_thermo(vlog, "Atoms"),
-                "liggghts": exe}
+        info = {"wall_settle": settled.info["wall_settle"], "wall_vibrate": w2 - w1,
+                "settled_ke": settled.info["settled_ke"], "settled_zcm": settled.info["settled_zcm"],
+                "atoms_end": _last_thermo(vlog, "Atoms"), "liggghts": exe,
+                "settled": str(settled.folder)}
         write_json(tmp / "run.json", {"config": config, "info": info})
         if final.exists():
             shutil.rmtree(final)
@@ -236,8 +339,6 @@ def run_liggghts(amplitude=0.001, frequency=100.0, *, dt=1e-5, transient=0.5, du
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return LiggghtsRun(final, config, info)
-
-
 
 
 class LiggghtsWindow:

@@ -139,6 +139,23 @@ def test_recording_steps_follow_the_deck():
     assert np.all(np.diff(st) == 97)
 
 
+def test_insertion_seed_rewrites_only_the_pour(tmp_path):
+    # another packing: in.settle's insert/pack seed replaced, every other line as shipped
+    deck = peers.copy_deck(tmp_path / "deck")
+    before = (deck / "in.settle").read_text().splitlines()
+    assert any(f"insert/pack seed {peers.DECK_SEED}" in line for line in before)
+    peers.liggghts.set_insertion_seed(deck, 67867967)
+    after = (deck / "in.settle").read_text().splitlines()
+    changed = [(a, b) for a, b in zip(before, after) if a != b]
+    assert len(after) == len(before) and len(changed) == 1
+    assert "insert/pack seed 67867967 " in changed[0][1]
+    assert all(p > 10000 and all(p % k for k in range(2, int(p ** 0.5) + 1))
+               for p in peers.PACKING_SEEDS)
+    for bad in (49979688, 9973, True, 4.9979687e7):
+        with pytest.raises(ValueError, match="seed"):
+            peers.settle_liggghts(bad, work=tmp_path)
+
+
 def test_missing_liggghts_names_the_package(monkeypatch, tmp_path):
     monkeypatch.setattr(shutil, "which", lambda name: None)
     with pytest.raises(peers.LiggghtsMissing, match="apt-get install -y liggghts"):
