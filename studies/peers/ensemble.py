@@ -43,7 +43,7 @@ from .statistics import (autocorrelation_time, block_groups, block_jackknife, po
                          z_score)
 
 __all__ = ["Case", "BedSeries", "RULE_FLAGS", "BLOCK_FACTOR", "BED_MASS_FRACTION",
-           "run_case", "load_case", "case_estimates", "analyse_drive", "rules_table",
+           "run_case", "store_case", "load_case", "case_estimates", "analyse_drive", "rules_table",
            "plot_drive", "main"]
 
 #: the five ``softdem.ContactRules`` flags, each LIGGGHTS 3.8's rule where softdem differs
@@ -202,12 +202,20 @@ def run_case(case: Case, work, *, keep_dump=False, progress=False) -> Path:
     if len(series.t) != len(steps):
         raise RuntimeError(f"{case.label()}: {len(series.t)} samples observed, {len(steps)} planned")
     info.update({"settled": str(settled.folder), "samples": len(series.t)})
+    store_case(stem, case, prof, series, info)
+    if case.code == "liggghts" and not keep_dump:
+        lig.dump.unlink(missing_ok=True)
+    return stem
+
+
+def store_case(stem, case: Case, prof: ProfileObserver, series: BedSeries, info: dict) -> Path:
+    """Write a case's observers (``stem.npz``) and then its configuration and run facts
+    (``stem.json``, the mark of a complete case), each atomically."""
+    stem = Path(stem)
     arrays = {f"p_{k}": v for k, v in prof.state_dict().items()}
     arrays.update({f"s_{k}": np.asarray(getattr(series, k)) for k in BedSeries._state})
     write_npz(stem.with_suffix(".npz"), **arrays)
     write_json(stem.with_suffix(".json"), {"case": dataclasses.asdict(case), "info": info})
-    if case.code == "liggghts" and not keep_dump:
-        lig.dump.unlink(missing_ok=True)
     return stem
 
 
@@ -317,11 +325,12 @@ def analyse_drive(stems, factor=BLOCK_FACTOR) -> dict:
     A, f = drives.pop()
     taus = [_taus(d) for d in datas]
     tau_max = max(max(t) for t in taus)
-    base_time = datas[0].case.base_block
-    block_time = factor * tau_max
-    base_per_block = max(1, int(math.ceil(block_time / (datas[0].case.block_samples
-                                                        * datas[0].case.dt * datas[0].case.dump_every)
-                                          - 1e-9)))
+    c0 = datas[0].case
+    base_time = c0.block_samples * c0.dump_every * c0.dt     # one profile block [s]
+    base_per_block = max(1, int(math.ceil(factor * tau_max / base_time - 1e-9)))
+    # too short a run for blocks of factor x tau: two blocks, and the shortfall reported
+    short = min(d.n_base for d in datas) // 2
+    base_per_block = min(base_per_block, max(short, 1))
     rows, per_set = [], {}
     for d, (te, tz) in zip(datas, taus):
         e = case_estimates(d, base_per_block)
@@ -380,7 +389,8 @@ def analyse_drive(stems, factor=BLOCK_FACTOR) -> dict:
             compare[rs] = {"bed": cq, "bins": cb}
     return {"amplitude": A, "frequency": f, "Gamma": bed.Gamma, "runs": runs, "bed": bedtab,
             "profiles": prof, "compare": compare, "block": base_per_block * base_time,
-            "tau_max": tau_max, "factor": factor, "pooled": pooled}
+            "tau_max": tau_max, "factor": factor, "pooled": pooled,
+            "factor_achieved": base_per_block * base_time / tau_max}
 
 
 def rules_table(analysis) -> pd.DataFrame:
@@ -426,8 +436,10 @@ def plot_drive(analysis, path):
     ax[0].set_xlabel("Ek [J]")
     ax[1].set_xlabel("T (height-and-phase mean removed) [J]")
     ax[2].set_xlabel("volume fraction eta")
-    ax[0].set_xscale("log")
-    ax[1].set_xscale("log")
+    from matplotlib.ticker import NullFormatter
+    for a in ax[:2]:
+        a.set_xscale("log")
+        a.xaxis.set_minor_formatter(NullFormatter())   # the decades only: labels overlap
     title = (f"softdem vs LIGGGHTS 3.8, A = {analysis['amplitude'] * 1e3:g} mm, "
              f"f = {analysis['frequency']:g} Hz (Gamma = {analysis['Gamma']:.1f}); blocks "
              f"{analysis['block']:.2f} s")
@@ -450,6 +462,7 @@ def write_drive(analysis, out) -> Path:
         "amplitude": analysis["amplitude"], "frequency": analysis["frequency"],
         "Gamma": analysis["Gamma"], "block_seconds": analysis["block"],
         "tau_max_seconds": analysis["tau_max"], "block_factor": analysis["factor"],
+        "block_factor_achieved": analysis["factor_achieved"],
         "compare": analysis["compare"]})
     if any(rs.startswith("softdem:") and rs != "softdem:softdem" and rs != "softdem:liggghts"
            for rs in analysis["pooled"]) and "softdem:softdem" in analysis["pooled"]:
@@ -466,7 +479,7 @@ def format_drive(analysis) -> str:
     bed = analysis["bed"]
     lines = [f"### A = {analysis['amplitude'] * 1e3:g} mm, f = {analysis['frequency']:g} Hz "
              f"(Gamma = {analysis['Gamma']:.1f}); blocks {analysis['block']:.2f} s "
-             f"= {analysis['factor']:g} x max tau_int {analysis['tau_max']:.3f} s", "",
+             f"= {analysis['factor_achieved']:.1f} x max tau_int {analysis['tau_max']:.3f} s", "",
              "| rule set | packings | " + " | ".join(QUANTITIES) + " |",
              "|---|---|" + "---|" * len(QUANTITIES)]
     scale = {"Ek": 1e6, "T": 1e6, "T_over_Ek": 1.0, "zcm": 1e3, "zcm_std": 1e3}
@@ -531,6 +544,7 @@ def main(argv=None) -> int:
             if _path(c, a.work).with_suffix(".json").is_file():
                 continue
             w0 = time.perf_counter()
+            print(f"[{i + 1}/{len(cases)}] {c.label()} ...", flush=True)
             try:
                 run_case(c, a.work)
             except LiggghtsMissing as exc:

@@ -31,7 +31,7 @@ __all__ = ["phase_detrended", "autocorrelation_time", "block_samples", "block_gr
            "block_jackknife", "Pooled", "pool", "z_score"]
 
 
-def phase_detrended(x, phase, n_phase=16):
+def phase_detrended(x, phase, n_phase=32):
     """``x`` less the mean of its drive-phase bin (``n_phase`` equal bins of ``phase`` in
     [0, 1)): the series without its deterministic periodic part."""
     x = np.asarray(x, dtype=float).ravel()
@@ -48,7 +48,7 @@ def phase_detrended(x, phase, n_phase=16):
     return x - mean[k]
 
 
-def autocorrelation_time(x, phase, dt, n_phase=16, c=5.0) -> float:
+def autocorrelation_time(x, phase, dt, n_phase=32, c=5.0) -> float:
     """Integrated autocorrelation time [s] of ``x`` sampled every ``dt`` [s] at drive phases
     ``phase``: Sokal's tau_int (window c tau_int) of ``phase_detrended(x, phase)``. With
     ``n_phase`` = 1 it is the raw series' (only its mean removed)."""

@@ -164,3 +164,39 @@ def test_bed_bins_hold_the_mass_fraction():
     inbed = ensemble._bed_bins(n, n)
     assert inbed[:9].all() and not inbed[9]
     assert ensemble._bed_bins(np.ones(4), np.ones(4)).all()
+
+
+def test_case_estimates_of_a_stored_case_are_the_block_statistics(tmp_path):
+    # a synthetic case: 500 samples of 40 spheres (random heights and velocities; 25 samples
+    # per profile block): stored and read back, blocks of 4 profile blocks give 5 equal
+    # blocks of 100 samples. The centre of mass's value is the series' mean and its error is
+    # exactly std(block means) / sqrt(5) (the jackknife of a mean); the bed's Ek is the
+    # observer's bulk Ek over all samples
+    import softdem
+    from studies.bed import PaperBed
+    case = ensemble.Case("softdem", 0.001, 70.0, 49979687, transient=0.0, duration=0.985,
+                         dump_every=197)
+    bed = PaperBed(amplitude=0.001, frequency=70.0)
+    prof, series = ensemble._observers(case, bed)
+    rng = np.random.default_rng(4)
+    n = 40
+    for k in range(500):
+        t = (k + 1) * 197e-5
+        x = np.column_stack([rng.uniform(0, 0.08, n), rng.uniform(0, 0.08, n),
+                             rng.uniform(0.0, 0.1 + 0.02 * np.sin(k / 30), n)])
+        s = softdem.Sample(t=t, phase=(70 * t) % 1.0, floor_z=0.0, floor_v=0.0, x=x,
+                           v=rng.normal(0, 0.05, (n, 3)), w=np.zeros((n, 3)),
+                           m=np.full(n, 9.05e-4), r=np.full(n, 0.006), box=(0.08, 0.08, 1.0))
+        prof.observe(s)
+        series.observe(s)
+    stem = ensemble.store_case(tmp_path / case.label(), case, prof, series, {})
+    data = ensemble.load_case(stem)
+    assert data.case == case and data.n_base == 20
+    est = ensemble.case_estimates(data, 4)
+    z = np.asarray(series.zcm)
+    assert est["zcm"][0] == pytest.approx(z.mean(), rel=1e-13)
+    assert est["zcm"][1] == pytest.approx(z.reshape(5, 100).mean(axis=1).std(ddof=1) / math.sqrt(5),
+                                          rel=1e-10)
+    assert est["Ek"][0] == pytest.approx(prof.bulk()["Ek"], rel=1e-13)
+    assert est["Ek(z)"][0].shape == (bed.edges().size - 1,)
+    np.testing.assert_allclose(np.nansum(est["n(z)"][0]), n, rtol=1e-12)
