@@ -301,6 +301,18 @@ def _taus(data: CaseData):
             autocorrelation_time(s["zcm"], s["phase"], dt))
 
 
+def _series_block_se(data: CaseData, base_per_block, name="zcm"):
+    """Block SE of the mean of a series over blocks of ``base_per_block`` profile blocks
+    (NaN when fewer than 2 fit)."""
+    x = np.asarray(data.series[name])
+    m = base_per_block * int(data.profile["block_samples"])
+    nb = x.size // m
+    if nb < 2:
+        return float("nan")
+    bm = x[:nb * m].reshape(nb, m).mean(axis=1)
+    return float(bm.std(ddof=1) / math.sqrt(nb))
+
+
 def _bed_bins(n_a, n_b, fraction=BED_MASS_FRACTION):
     """Bins from the floor up to (and including) the one where the mean of the two codes'
     cumulative number of spheres reaches ``fraction`` of the total."""
@@ -339,6 +351,11 @@ def analyse_drive(stems, factor=BLOCK_FACTOR) -> dict:
                "blocks": nb, "samples": int(len(d.series["t"])), "wall_run": d.info.get("wall_run")}
         for q in QUANTITIES:
             row[q], row[q + "_se"] = e[q]
+        # blocking check: the series' block SE with blocks twice as long, over the chosen
+        # ones (near 1 on a plateau; well above 1: the blocks are too short)
+        for name in ("ek", "zcm"):
+            se1, se2 = (_series_block_se(d, k * base_per_block, name) for k in (1, 2))
+            row[f"{name}_se_ratio_2x"] = se2 / se1 if se1 > 0 else float("nan")
         rows.append(row)
         per_set.setdefault(d.case.ruleset, []).append(e)
     runs = pd.DataFrame(rows).sort_values(["ruleset", "seed"]).reset_index(drop=True)

@@ -205,3 +205,30 @@ def test_short_real_comparison_agrees_in_the_dense_region(tmp_path):
     assert abs(summary["zcm"]["z"]) < 4
     em = summary["eta_dense_mean"]
     assert abs(em["softdem"] - em["liggghts"]) < 0.01
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("liggghts") is None, reason="liggghts not installed")
+@pytest.mark.skipif(not (peers.PEER_DECK / "in.vibrate").is_file(),
+                    reason="the LIGGGHTS deck (studies/data/liggghts) is missing")
+def test_one_drive_of_the_grid_agrees_in_liggghts_mode(tmp_path):
+    # ~3 min on one core: the grid's code path (ensemble.Case, run_case, analyse_drive) at
+    # 2 mm / 20 Hz, the thrown bed, whose correlation times are short (tau_int of Ek and
+    # zcm 0.01-0.03 s in the 3 s grid runs), so that 1 s of recording holds >= 4 blocks of
+    # 5 tau_int: LIGGGHTS's deck packing settled 1 s, 0.3 s + 1 s, LIGGGHTS against softdem
+    # with LIGGGHTS's five rules from the same settled bed.
+    # Asserted: the centre of mass, the bed's Ek and T / Ek within 4 combined block standard
+    # errors. One packing has only its block errors, from 4-8 blocks: the z-score then has a
+    # Student t tail with few degrees of freedom (P(|t_5| > 4) = 1%), hence 4, not 2; the
+    # grid (3 packings x 3 s) is where the 2 SE criterion is judged.
+    from studies.peers import ensemble
+    kw = dict(transient=0.3, duration=1.0, tsettle=1.0)
+    cases = [ensemble.Case("liggghts", 0.002, 20.0, peers.DECK_SEED, **kw),
+             ensemble.Case("softdem", 0.002, 20.0, peers.DECK_SEED, rules="liggghts", **kw)]
+    stems = [ensemble.run_case(c, tmp_path) for c in cases]
+    assert ensemble.run_case(cases[0], tmp_path) == stems[0]      # cached: not run again
+    an = ensemble.analyse_drive(stems)
+    assert (an["runs"]["blocks"] >= 4).all() and an["factor_achieved"] >= 5
+    cmp = an["compare"]["softdem:liggghts"]["bed"]
+    for q in ("zcm", "Ek", "T_over_Ek"):
+        assert abs(cmp[q]["z_block"]) < 4, (q, cmp[q])
