@@ -429,6 +429,7 @@ def rules_table(analysis) -> pd.DataFrame:
             a, b = p[rs][q], base[q]
             row[f"d{q}"] = a.mean - b.mean
             row[f"d{q}_rel"] = (a.mean - b.mean) / b.mean
+            row[f"{q}_default"] = b.mean
             row[f"d{q}_se"] = float(np.hypot(a.se, b.se))
             row[f"d{q}_z"] = float(z_score(a, b))
         rows.append(row)
@@ -521,6 +522,20 @@ def format_drive(analysis) -> str:
     return "\n".join(lines)
 
 
+def format_rules(table: pd.DataFrame) -> str:
+    """``rules_table`` as Markdown: the change of bed Ek [%] and centre of mass [mm] with SE."""
+    lines = ["| rule (softdem default + it) | packings | bed Ek change | centre of mass change |"
+             " T change | zcm std change |", "|---|---|---|---|---|---|"]
+    for _, r in table.iterrows():
+        lines.append(
+            f"| {r['rule']} | {r['packings']} | {100 * r['dEk_rel']:+.1f}% +- "
+            f"{100 * r['dEk_se'] / r['Ek_default']:.1f}% ({r['dEk_z']:+.1f} SE) | "
+            f"{1e3 * r['dzcm']:+.2f} +- {1e3 * r['dzcm_se']:.2f} mm ({r['dzcm_z']:+.1f} SE) | "
+            f"{100 * r['dT_rel']:+.1f}% ({r['dT_z']:+.1f} SE) | "
+            f"{1e3 * r['dzcm_std']:+.2f} mm ({r['dzcm_std_z']:+.1f} SE) |")
+    return "\n".join(lines)
+
+
 def _drives(text):
     out = []
     for item in text.split(","):
@@ -578,7 +593,7 @@ def main(argv=None) -> int:
         write_drive(an, a.out)
         print(format_drive(an))
         if "rules" in [x.stem for x in (Path(a.out) / _drive_folder(A, f)).glob("*.csv")]:
-            print(rules_table(an).to_string(index=False, float_format=lambda v: f"{v:.3g}"))
+            print(format_rules(rules_table(an)))
     return 0
 
 
