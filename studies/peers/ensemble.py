@@ -194,7 +194,9 @@ def run_case(case: Case, work, *, keep_dump=False, progress=False) -> Path:
         steps = recording_steps(case.dt, case.transient, case.duration, case.dump_every)
         table, _ = run_softdem_profile(case.amplitude, case.frequency, steps, bed.edges(), dt=case.dt,
                                        n_phase=case.n_phase, progress=progress,
-                                       initial=settled.state(), contact_rules=case.rules,
+                                       initial=settled.state(),
+                                       contact_rules=int(case.rules) if case.rules.isdigit()
+                                       else case.rules,
                                        observers=(prof, series))
         info = {"wall_run": time.perf_counter() - w0, "status": table.attrs["status"],
                 "ledger_residual_rel": table.attrs["ledger_residual_rel"],
@@ -343,7 +345,7 @@ def analyse_drive(stems, factor=BLOCK_FACTOR) -> dict:
     # too short a run for blocks of factor x tau: two blocks, and the shortfall reported
     short = min(d.n_base for d in datas) // 2
     base_per_block = min(base_per_block, max(short, 1))
-    rows, per_set = [], {}
+    rows, per_set, per_seed = [], {}, {}
     for d, (te, tz) in zip(datas, taus):
         e = case_estimates(d, base_per_block)
         nb = len(block_groups(d.n_base, base_per_block))
@@ -358,6 +360,7 @@ def analyse_drive(stems, factor=BLOCK_FACTOR) -> dict:
             row[f"{name}_se_ratio_2x"] = se2 / se1 if se1 > 0 else float("nan")
         rows.append(row)
         per_set.setdefault(d.case.ruleset, []).append(e)
+        per_seed.setdefault(d.case.ruleset, {})[d.case.seed] = e
     runs = pd.DataFrame(rows).sort_values(["ruleset", "seed"]).reset_index(drop=True)
     pooled = {rs: {k: pool([e[k][0] for e in es], [e[k][1] for e in es]) for k in es[0]}
               for rs, es in per_set.items()}
@@ -406,32 +409,42 @@ def analyse_drive(stems, factor=BLOCK_FACTOR) -> dict:
             compare[rs] = {"bed": cq, "bins": cb}
     return {"amplitude": A, "frequency": f, "Gamma": bed.Gamma, "runs": runs, "bed": bedtab,
             "profiles": prof, "compare": compare, "block": base_per_block * base_time,
-            "tau_max": tau_max, "factor": factor, "pooled": pooled,
+            "tau_max": tau_max, "factor": factor, "pooled": pooled, "per_seed": per_seed,
             "factor_achieved": base_per_block * base_time / tau_max}
 
 
 def rules_table(analysis) -> pd.DataFrame:
-    """The change of bed Ek and centre of mass that each ContactRules flag alone makes
-    (softdem's default + that flag, against the default), with SE, at one drive."""
-    p = analysis["pooled"]
-    if "softdem:softdem" not in p:
+    """The change of bed Ek, T and centre of mass (mean, std) that each ContactRules flag
+    alone makes (softdem's default + that flag, against the default), at one drive.
+
+    Paired by packing: per seed the difference of the two runs from the same settled bed,
+    its block error sqrt(se_flag^2 + se_default^2); the seeds pooled (``pool``: SE from the
+    spread of the differences beside the block SE; ``_se`` the larger)."""
+    ps = analysis["per_seed"]
+    if "softdem:softdem" not in ps:
         raise ValueError("rules_table: the drive has no run with softdem's default rules")
-    base = p["softdem:softdem"]
+    base = ps["softdem:softdem"]
     rows = []
-    for rs in p:
+    for rs, runs in ps.items():
         if not rs.startswith("softdem:") or rs == "softdem:softdem":
             continue
+        seeds = sorted(set(runs) & set(base))
+        if not seeds:
+            continue
         name = rs.split(":", 1)[1]
-        flag = {"liggghts": "all five (LIGGGHTS)"}.get(name, RULE_FLAGS.get(int(name), name)
-                                                         if name.isdigit() else name)
-        row = {"ruleset": rs, "rule": flag, "packings": p[rs]["Ek"].n}
+        flag = "all five (LIGGGHTS)" if name == "liggghts" else RULE_FLAGS.get(int(name), name)
+        row = {"ruleset": rs, "rule": flag, "packings": len(seeds)}
         for q in ("Ek", "zcm", "T", "zcm_std"):
-            a, b = p[rs][q], base[q]
-            row[f"d{q}"] = a.mean - b.mean
-            row[f"d{q}_rel"] = (a.mean - b.mean) / b.mean
-            row[f"{q}_default"] = b.mean
-            row[f"d{q}_se"] = float(np.hypot(a.se, b.se))
-            row[f"d{q}_z"] = float(z_score(a, b))
+            d = pool([runs[k][q][0] - base[k][q][0] for k in seeds],
+                     [math.hypot(runs[k][q][1], base[k][q][1]) for k in seeds])
+            ref = float(np.mean([base[k][q][0] for k in seeds]))
+            row[f"d{q}"] = d.mean
+            row[f"d{q}_rel"] = d.mean / ref
+            row[f"{q}_default"] = ref
+            row[f"d{q}_se_spread"] = d.se_spread
+            row[f"d{q}_se_block"] = d.se_block
+            row[f"d{q}_se"] = float(d.se)
+            row[f"d{q}_z"] = d.mean / float(d.se)
         rows.append(row)
     return pd.DataFrame(rows)
 
@@ -529,8 +542,10 @@ def format_rules(table: pd.DataFrame) -> str:
     for _, r in table.iterrows():
         lines.append(
             f"| {r['rule']} | {r['packings']} | {100 * r['dEk_rel']:+.1f}% +- "
-            f"{100 * r['dEk_se'] / r['Ek_default']:.1f}% ({r['dEk_z']:+.1f} SE) | "
-            f"{1e3 * r['dzcm']:+.2f} +- {1e3 * r['dzcm_se']:.2f} mm ({r['dzcm_z']:+.1f} SE) | "
+            f"{100 * r['dEk_se_spread'] / r['Ek_default']:.1f}% / "
+            f"{100 * r['dEk_se_block'] / r['Ek_default']:.1f}% ({r['dEk_z']:+.1f} SE) | "
+            f"{1e3 * r['dzcm']:+.2f} +- {1e3 * r['dzcm_se_spread']:.2f} / "
+            f"{1e3 * r['dzcm_se_block']:.2f} mm ({r['dzcm_z']:+.1f} SE) | "
             f"{100 * r['dT_rel']:+.1f}% ({r['dT_z']:+.1f} SE) | "
             f"{1e3 * r['dzcm_std']:+.2f} mm ({r['dzcm_std_z']:+.1f} SE) |")
     return "\n".join(lines)
