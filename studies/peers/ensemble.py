@@ -374,7 +374,7 @@ def analyse_drive(stems, factor=BLOCK_FACTOR) -> dict:
     bed = PaperBed(amplitude=A, frequency=f)
     edges = bed.edges()
     zmid = 0.5 * (edges[1:] + edges[:-1])
-    prof = pd.DataFrame({"z": zmid})
+    prof = {"z": zmid}
     for rs, p in pooled.items():
         for col in PROFILE_COLUMNS + ("n",):
             v = p[col + "(z)"]
@@ -407,6 +407,7 @@ def analyse_drive(stems, factor=BLOCK_FACTOR) -> dict:
                 prof[f"{col}_z|{rs}"] = zall
             prof[f"bed|{rs}"] = inbed
             compare[rs] = {"bed": cq, "bins": cb}
+    prof = pd.DataFrame(prof)
     return {"amplitude": A, "frequency": f, "Gamma": bed.Gamma, "runs": runs, "bed": bedtab,
             "profiles": prof, "compare": compare, "block": base_per_block * base_time,
             "tau_max": tau_max, "factor": factor, "pooled": pooled, "per_seed": per_seed,
