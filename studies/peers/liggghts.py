@@ -11,6 +11,7 @@ it raises ``LiggghtsMissing`` naming the package (``apt-get install -y liggghts`
 """
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import hashlib
 import json
@@ -242,6 +243,34 @@ class LiggghtsSettled:
         return liggghts_settled_state(self)
 
 
+def _finished(final: Path):
+    """The ``run.json`` of a complete run folder ``final``, or None."""
+    if (final / "run.json").is_file():
+        return json.loads((final / "run.json").read_text())
+    return None
+
+
+@contextlib.contextmanager
+def _building(work: Path, final: Path):
+    """A temporary folder beside ``final`` for a run in progress, removed if the run fails
+    (so that a folder named ``final`` is always complete)."""
+    work.mkdir(parents=True, exist_ok=True)
+    tmp = work / f".tmp-{final.name}-{uuid.uuid4().hex[:8]}"
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _publish(tmp: Path, final: Path, config: dict, info: dict) -> None:
+    """Write the run's ``run.json`` and rename its folder ``tmp`` to ``final``."""
+    write_json(tmp / "run.json", {"config": config, "info": info})
+    if final.exists():
+        shutil.rmtree(final)
+    os.replace(tmp, final)
+
+
 def settle_liggghts(seed=DECK_SEED, *, dt=1e-5, tsettle=1.5, work="studies_out/peers",
                     reuse=True, deck=None) -> LiggghtsSettled:
     """Pour and settle the deck's bed (``in.settle``) with insertion seed ``seed`` for
@@ -256,12 +285,10 @@ def settle_liggghts(seed=DECK_SEED, *, dt=1e-5, tsettle=1.5, work="studies_out/p
               "tsettle": float(tsettle), "deck": deck_config(deck)}
     work = Path(work)
     final = work / f"settled-{_key(config)}"
-    if reuse and (final / "run.json").is_file():
-        info = json.loads((final / "run.json").read_text())
-        return LiggghtsSettled(final, info["config"], info["info"])
-    work.mkdir(parents=True, exist_ok=True)
-    tmp = work / f".tmp-settled-{_key(config)}-{uuid.uuid4().hex[:8]}"
-    try:
+    done = _finished(final) if reuse else None
+    if done is not None:
+        return LiggghtsSettled(final, done["config"], done["info"])
+    with _building(work, final) as tmp:
         copy_deck(tmp, deck)
         set_insertion_seed(tmp, seed)
         w0 = time.perf_counter()
@@ -269,13 +296,7 @@ def settle_liggghts(seed=DECK_SEED, *, dt=1e-5, tsettle=1.5, work="studies_out/p
         info = {"wall_settle": time.perf_counter() - w0, "settled_ke": _last_thermo(log, "KinEng"),
                 "settled_zcm": _last_thermo(log, "zcm"), "atoms": _last_thermo(log, "Atoms"),
                 "liggghts": exe}
-        write_json(tmp / "run.json", {"config": config, "info": info})
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        _publish(tmp, final, config, info)
     return LiggghtsSettled(final, config, info)
 
 
@@ -307,15 +328,13 @@ def run_liggghts(amplitude=0.001, frequency=100.0, *, dt=1e-5, transient=0.5, du
               "dump_every": int(dump_every), "tsettle": float(tsettle),
               "floor_restitution": float(floor_restitution), "seed": int(seed),
               "deck": deck_config(deck)}
-    key = _key(config)
     work = Path(work)
-    final = work / f"liggghts-{key}"
-    if reuse and (final / "run.json").is_file():
-        info = json.loads((final / "run.json").read_text())
-        return LiggghtsRun(final, info["config"], info["info"])
+    final = work / f"liggghts-{_key(config)}"
+    done = _finished(final) if reuse else None
+    if done is not None:
+        return LiggghtsRun(final, done["config"], done["info"])
     settled = settle_liggghts(seed, dt=dt, tsettle=tsettle, work=work, reuse=reuse, deck=deck)
-    tmp = work / f".tmp-liggghts-{key}-{uuid.uuid4().hex[:8]}"
-    try:
+    with _building(work, final) as tmp:
         copy_deck(tmp, deck)
         shutil.copyfile(settled.restart, tmp / "settled.restart")
         shutil.copyfile(settled.folder / "settle.out", tmp / "settle.out")
@@ -331,13 +350,7 @@ def run_liggghts(amplitude=0.001, frequency=100.0, *, dt=1e-5, transient=0.5, du
                 "settled_ke": settled.info["settled_ke"], "settled_zcm": settled.info["settled_zcm"],
                 "atoms_end": _last_thermo(vlog, "Atoms"), "liggghts": exe,
                 "settled": str(settled.folder)}
-        write_json(tmp / "run.json", {"config": config, "info": info})
-        if final.exists():
-            shutil.rmtree(final)
-        os.replace(tmp, final)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+        _publish(tmp, final, config, info)
     return LiggghtsRun(final, config, info)
 
 
