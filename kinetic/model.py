@@ -20,6 +20,24 @@ _K0 = 75.0 / (64.0 * _SQRT_PI)  # kappa0 / sqrt(T) in the model's units
 # ------------------------------------------------------------------ the model
 
 
+def _flux_scale(kt, T, h):
+    """``k T^(3/2) / h``, the factor from the reduced flux to J (dimensionless), and where it
+    vanishes.  Where T^(3/2) underflows (a frozen plug, T below ~1e-205 of the units) the flux
+    is 0 to the floats' range, also where the conductivity overflowed with g0 (Carnahan-Starling's
+    at eta -> 1) or the reduced flux of the frozen part is not a number: 0, not inf x 0."""
+    t15 = np.asarray(T, dtype=float) ** 1.5
+    frozen = ~(t15 > 0.0)
+    with np.errstate(invalid="ignore", over="ignore"):
+        return np.where(frozen, 0.0, kt * t15 / h), frozen
+
+
+def _times(v, scale):
+    """v x (scale, frozen): 0 where frozen, whatever v is there."""
+    s, frozen = scale
+    with np.errstate(invalid="ignore"):
+        return np.where(frozen, 0.0, v * s)
+
+
 class _Model:
     """Dimensionless right-hand side, boundary conditions and profile of one bed.
 
@@ -237,14 +255,14 @@ class _Model:
     def flux(self, s, y):
         """Dimensionless J on the mesh."""
         eta, eps, T, h, kt, *_ = self.local(s, y[0])
-        return y[1] * kt * T ** 1.5 / h
+        return _times(y[1], _flux_scale(kt, T, h))
 
     def flux_parts(self, s, y):
         """Dimensionless (q, q_T, q_n): q = -kappa dT/dz - mu dn/dz and its two terms."""
         eta, eps, T, h, kt, ghk, D, lk, cm = self.local(s, y[0])
-        scale = kt * T ** 1.5 / h
-        q = y[1] * scale
-        qT = self.w_of_v(y[1], cm) * scale
+        scale = _flux_scale(kt, T, h)
+        q = _times(y[1], scale)
+        qT = _times(self.w_of_v(y[1], cm), scale)
         return q, qT, q - qT
 
     # -- the isothermal initial guess
@@ -570,15 +588,15 @@ class _AnisotropicModel(_Model):
 
     def flux(self, s, y):
         eta, eps, T, h, kt, *_ = self.local_y(s, y)
-        return y[1] * kt * T ** 1.5 / h
+        return _times(y[1], _flux_scale(kt, T, h))
 
     def flux_parts(self, s, y):
         t = self._terms(s, y)
         eta, eps, T, h, kt, ghk, D, lk, cm, Z, Kw, Kx, beta, relax = t
         w, dX = self._w_and_dX(y, t)
-        scale = kt * T ** 1.5 / h
-        q = y[1] * scale
-        qn = -cm * (w - 1.0 - dX / Z) * scale  # -mu dn/dz
+        scale = _flux_scale(kt, T, h)
+        q = _times(y[1], scale)
+        qn = _times(-cm * (w - 1.0 - dX / Z), scale)  # -mu dn/dz
         return q, q - qn, qn
 
     def _extend(self, s, y3):

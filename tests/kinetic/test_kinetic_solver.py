@@ -518,6 +518,20 @@ def test_deep_plug_table_is_finite(closure):
     assert not any(bad.values()), bad
 
 
+@pytest.mark.parametrize("closure", sorted(kinetic.CLOSURE_SETS))
+def test_plug_where_eta_reaches_one_has_a_finite_flux(closure):
+    """N_A d^2 = 1e10, e = 0.5 (paper set: Carnahan-Starling's g0 diverges at eta = 1, which
+    the frozen plug reaches in floats): where T^(3/2) underflows the flux J and its parts are
+    0 (not inf x 0 = NaN), and J stays within [0, J(0)] (it only falls with height: dJ/dz =
+    -gamma <= 0) up to the integration's round-off, 1e-12 J(0)."""
+    df = kinetic.solve(N_A=1e10 / D ** 2, d=D, m=M, e=0.5, A=1e-3, f=50.0, closure=closure)
+    assert df.attrs["status"] is Status.PLUG
+    bad = {c: int((~np.isfinite(df[c])).sum()) for c in df.columns}
+    assert not any(bad.values()), bad
+    J = df["J"].to_numpy()
+    assert np.all(J >= -1e-12 * J[0]) and np.all(J <= J[0] * (1 + 1e-12))
+
+
 def _aniso_laws(p, cl, e):
     """(P_zz, q law, q_n law, gamma) of the two-temperature set from the table's columns and
     public functions only: P_zz = n T_z + 2(1+e) eta g0 n T (3 + 2X)/5 (Grad-Enskog),
