@@ -359,7 +359,7 @@ class Closure:
         (Grad-Enskog: the collisional stress of a Gaussian with ``T_z = X T``)."""
         eta = np.asarray(eta, dtype=float)
         X = self._z0(e)
-        return X + self._zcoef(e) * eta * self.g0_of(eta) * (0.6 + 0.4 * X)
+        return X + self._zcoef(e) * eta * self.g0_of(eta) * _gd.collisional_anisotropy(X)
 
     # ---- the dimensional closures, bound to this set
     def pressure_of(self, n, T, d, e):
@@ -725,7 +725,7 @@ def _eta_of_u(u, emax):
 def _log_etaz_and_slope(self, eta, eps, dlog_eta, e):
     """ln(eta Z) and d ln(eta Z)/du in the logit variable u (internal)."""
     X = self._z0(e)
-    c = self._zcoef(e) * (0.6 + 0.4 * X)  # Grad-Enskog: see compressibility
+    c = self._zcoef(e) * _gd.collisional_anisotropy(X)
     g, dlg = self._g0_and_slope(eta, eps)
     Z = X + c * eta * g
     dZ = c * g * (1.0 + eta * dlg)  # dZ/deta

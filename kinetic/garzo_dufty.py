@@ -37,7 +37,8 @@ import numpy as np
 
 __all__ = ["a2_sonine", "zeta_star", "nu_kappa_star", "kappa_coefficients", "kappa_star",
            "mu_coefficients", "mu_star", "nu_eta_star", "normal_stress_coefficient",
-           "effective_restitution_rough", "effective_restitution_walton", "pressure_factor", "effective_restitution"]
+           "effective_restitution_rough", "effective_restitution_walton", "pressure_factor", "effective_restitution",
+           "collisional_anisotropy"]
 
 
 def a2_sonine(e):
@@ -220,6 +221,14 @@ def normal_stress_coefficient(e):
     vertical temperature of the bulk is ``T_z = (1 + a) T``.
     """
     return 0.8 * zeta_star(e) / nu_eta_star(e)
+
+
+def collisional_anisotropy(X):
+    r"""Factor ``(3 + 2X)/5`` [-] of the collisional vertical stress of a Gaussian with
+    ``T_z = X T``: ``P^c_zz = 2(1+e) phi chi n T (3 + 2X)/5`` (Grad-Enskog,
+    ``P^c = b rho chi [p + (2/5) Pi]``; Jenkins & Richman, Arch. Ration. Mech. Anal. 87, 355,
+    1985); 1 for the isotropic gas."""
+    return 0.6 + 0.4 * X
 
 
 def pressure_factor(phi, chi, e):

@@ -167,10 +167,9 @@ class _Model:
 
     def _collisional_stress(self, G, X):
         """Collisional part of ``P_zz / (n T)`` for a Gaussian with ``T_z = X T``:
-        ``2(1 + e) G (3 + 2X)/5`` (Grad-Enskog, ``P^c = b rho chi [p + (2/5) Pi]``; Jenkins &
-        Richman, Arch. Ration. Mech. Anal. 87, 355, 1985); the published isotropic
-        ``2(1 + e) G`` at X = 1 (no normal-stress excess)."""
-        return self.zc * G * (0.6 + 0.4 * X)
+        ``2(1 + e) G (3 + 2X)/5`` (:func:`garzo_dufty.collisional_anisotropy`; the published
+        isotropic ``2(1 + e) G`` at X = 1)."""
+        return self.zc * G * _gd.collisional_anisotropy(X)
 
     def dissipation(self, s, u):
         """Dimensionless gamma (units m g^(3/2) d^(-5/2))."""
