@@ -111,11 +111,16 @@ def recording_steps(dt, transient, duration, dump_every) -> np.ndarray:
 
 
 @dataclasses.dataclass(frozen=True)
-class LiggghtsRun:
-    """A finished LIGGGHTS run: its folder, the dump, the configuration and run facts."""
+class _LiggghtsFolder:
+    """A complete LIGGGHTS run folder: its path, the configuration and the run's facts
+    (``run.json``, written by ``_publish``)."""
     folder: Path
     config: dict
     info: dict
+
+
+class LiggghtsRun(_LiggghtsFolder):
+    """A finished LIGGGHTS run: its folder, the dump, the configuration and run facts."""
 
     @property
     def dump(self) -> Path:
@@ -227,12 +232,8 @@ DECK_SEED = 49979687
 PACKING_SEEDS = (49979687, 67867967, 86028121, 104395301, 122949823)
 
 
-@dataclasses.dataclass(frozen=True)
-class LiggghtsSettled:
+class LiggghtsSettled(_LiggghtsFolder):
     """A settled bed of the deck: ``settled.restart`` in ``folder``, poured with ``seed``."""
-    folder: Path
-    config: dict
-    info: dict
 
     @property
     def restart(self) -> Path:
